@@ -22,7 +22,7 @@ from drill_twin.ros.recorder_node import RecorderNode  # noqa: E402
 from drill_twin.ros.sim_node import SimNode  # noqa: E402
 from ros_helpers import RosHarness, twin_config, wait_until  # noqa: E402
 
-DOMAIN_ID = 64
+DOMAIN_ID = 60 + os.getpid() % 40  # 60..99: per process
 NS = "/live"
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # before rclpy is initialised anywhere
-DOMAIN_ID = 61
+DOMAIN_ID = 1 + os.getpid() % 9  # 1..9: per process, so concurrent runs on one machine do not meet
 
 import itertools  # noqa: E402
 import signal  # noqa: E402

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # before rclpy is initialised anywhere
-DOMAIN_ID = 62
+DOMAIN_ID = 10 + 2 * (os.getpid() % 5)  # 10..19 (and +1): per process
 
 import argparse  # noqa: E402
 import shutil  # noqa: E402
