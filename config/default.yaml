@@ -11,7 +11,8 @@
       eccentricity_m: 0.00127  # e: mass-centre offset from the axis (Table 1); a finite value in [0, 0.05] m
       added_mass_coeff: 1.7  # C_A: fluid added-mass coefficient (Table 1); a finite value in [0, 10]
       drag_coeff: 1.0  # C_d: lateral fluid drag coefficient (Table 1); a finite value in [0, 10]
-      inertia_kg_m2: 0.0  # J override; 0 = J_pipe/3 + J_BHA from the geometry (MODEL.md 3.2); a finite value in [0, 1e+06] kg*m^2
+      inertia_kg_m2: 0.0  # J override; 0 = from the geometry: J_BHA (distributed) or J_pipe/3 + J_BHA (lumped) (MODEL.md 3.2); a finite value in [0, 1e+06] kg*m^2
+      lateral_load: buoyed_modal  # gravity across the hole: buoyed_modal = (2/pi) q_b L sin(alpha), paper = m g sin(alpha) of Eq. 3 (MODEL.md 3.3); one of 'buoyed_modal', 'paper'
     pipe:
       length_m: 5000.0  # L_p: drill-pipe length = bit depth (MODEL.md 3.1); a finite value in [1, 20000] m
       od_m: 0.127  # d_co: drill-pipe outer diameter (Table 1); a finite value in (0, 1] m
@@ -23,6 +24,11 @@
       friction_coeff: 0.3  # mu_p: pipe-wall (dynamic) friction coefficient (Table 1); a finite value in [0, 2]
       static_friction_ratio: 1.1666666666666667  # static/dynamic ratio of the pipe friction torque (MODEL.md 3.6); a finite value in [1, 3]
       torque_loss_n_m: -1.0  # T_z fixed value; -1 = computed by torque-drag along the well (MODEL.md 3.6); a finite value in [-1, 1e+06] N*m
+      torque_drag_model: soft  # torque-drag model of the pipe's wall forces: soft | stiff (MODEL.md 4); one of 'soft', 'stiff'
+    string:
+      model: distributed  # distributed = N torsional elements carrying the pipe friction where the torque-drag puts it; lumped = the seed's 3-DOF model (MODEL.md 7); one of 'distributed', 'lumped'
+      elements: 50  # N: torsional pipe elements of the distributed string (MODEL.md 7.4); a finite value in [1, 500]
+      output_rate_hz: 10.0  # rate of string/joint_states; a finite value in (0, 1000] Hz
     well:
       name: build_hold_65  # well name (hardware_id of the diagnostics); a text value
       survey: build_hold_65  # survey CSV path, shipped well name, 'auto' (build-and-hold to the bit depth) or '' (none); a text value
@@ -58,7 +64,10 @@
       dt_s: 0.001  # fixed RK4 step; a finite value in [1e-06, 0.01] s
       duration_s: 60.0  # offline run length; a finite value in (0, 1e+06] s
       output_rate_hz: 100.0  # state output rate; a finite value in (0, 10000] Hz
-      initial_state: rest  # rest | steady (MODEL.md 3.9); one of 'rest', 'steady'
+      initial_state: rest  # rest | steady | off_bottom (MODEL.md 3.9); one of 'rest', 'steady', 'off_bottom'
+      spinup_s: 10.0  # off_bottom: ramp of the rotary speed from 0 to the setpoint with WOB 0; a finite value in [0, 600] s
+      off_bottom_s: 5.0  # off_bottom: rotation at the setpoint off bottom before the WOB is applied; a finite value in [0, 600] s
+      wob_ramp_s: 10.0  # off_bottom: ramp of the WOB from 0 to the setpoint; a finite value in [0, 600] s
     vibration:
       window_s: 20.0  # sliding window of the estimators (NORCE SSIWindowSize); a finite value in (0, 3600] s
       n_blocks: 20  # sub-blocks of the window: resolution window_s/n_blocks; a finite value in [2, 1000]

@@ -83,7 +83,7 @@ def run_offline(cfg: Config, duration_s: float | None = None, sink: Sink | None 
         if not res.ok:
             break
         snap = sim.snapshot()
-        t[i], states[i], outs[i] = snap.t_s, snap.state, snap.outputs
+        t[i], states[i], outs[i] = snap.t_s, snap.state[:R.N_STATE], snap.outputs  # BHA and drive only
         if sink is not None:
             sink(snap, sim.vibration())
         done = i + 1

@@ -10,12 +10,15 @@ re-simulates exactly (deviation 0); a live log within the error that a one-perio
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from .config_io import load_config, parameters_section
+from .core.params import SEED_MODEL
 from .core.errors import ParameterError
 from .core.settings import flatten_mapping
 from .core.simulator import Simulator
@@ -27,7 +30,8 @@ LIVE_TOLERANCE = 0.05
 
 #: Compared quantities: (name, unit, how to read it from the decoded messages of one sample)
 QUANTITIES = (("x_m", "m"), ("y_m", "m"), ("bit_speed_rad_s", "rad/s"), ("top_drive_angle_rad", "rad"),
-              ("surface_torque_n_m", "N*m"), ("bit_torque_n_m", "N*m"))
+              ("surface_torque_n_m", "N*m"), ("bit_torque_n_m", "N*m"),
+              ("string_speed_rad_s", "rad/s"))  # the largest over the pipe elements, where string/joint_states is
 COMMAND_FIELDS = {"cmd/rotary_speed": "rotary_speed_rad_s", "cmd/wob": "wob_n",
                   "cmd/top_drive_torque": "top_drive_torque_n_m"}
 
@@ -64,7 +68,8 @@ def _decoded(log):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
-    types = {"bha/lateral_position": PointStamped, "drive/joint_states": JointState}
+    types = {"bha/lateral_position": PointStamped, "drive/joint_states": JointState,
+             "string/joint_states": JointState}
     types.update({c: Float64 for c in COMMAND_FIELDS})
     wanted = {t: rel for t in log.topics for rel in types if t == rel or t.endswith("/" + rel)}
     for m in log.messages(topics=list(wanted)):
@@ -101,8 +106,11 @@ def _recorded(group) -> dict[str, float] | None:
     js, pos = group.get("drive/joint_states"), group.get("bha/lateral_position")
     if js is None or pos is None:
         return None
-    return {"x_m": pos.point.x, "y_m": pos.point.y, "bit_speed_rad_s": js.velocity[1],
-            "top_drive_angle_rad": js.position[0], "surface_torque_n_m": js.effort[0], "bit_torque_n_m": js.effort[1]}
+    out = {"x_m": pos.point.x, "y_m": pos.point.y, "bit_speed_rad_s": js.velocity[1],
+           "top_drive_angle_rad": js.position[0], "surface_torque_n_m": js.effort[0], "bit_torque_n_m": js.effort[1]}
+    if "string/joint_states" in group:
+        out["string_speed_rad_s"] = list(group["string/joint_states"].velocity)
+    return out
 
 
 def _stamp_ns(msg) -> int:
@@ -119,7 +127,10 @@ def resimulate(path: str | Path) -> Deviation:
     """Re-run ``path``'s configuration and setpoints; return the largest deviation from its recorded states."""
     log = open_log(path)
     params = parameters_section(yaml.safe_load(_config_from_log(log)), f"{path} (recorded configuration)")
-    cfg = load_config(overrides=flatten_mapping(params))
+    recorded = flatten_mapping(params)
+    # A log written before a model setting existed was made by the seed's model: fill those keys from it.
+    legacy = {k: v for k, v in SEED_MODEL.items() if k not in recorded}
+    cfg = load_config(overrides={**legacy, **recorded})
     sim = Simulator(cfg)
     every = int(round(1.0 / (cfg.sim.output_rate_hz * cfg.sim.dt_s)))
     max_abs = {q: 0.0 for q, _ in QUANTITIES}
@@ -142,8 +153,16 @@ def resimulate(path: str | Path) -> Deviation:
         if not sim.step(slots * every).ok:  # a sample the recorder missed is stepped over, not compared
             break
         n += 1
-        ours = _ours(sim.snapshot())
+        snap = sim.snapshot()
+        ours = _ours(snap)
         for q, _ in QUANTITIES:
+            if q == "string_speed_rad_s":
+                if q in rec and len(rec[q]) == snap.n_elements:
+                    max_abs[q] = max(max_abs[q], float(np.max(np.abs(snap.element_speeds_rad_s - rec[q]))))
+                    scale[q] = max(scale[q], float(np.max(np.abs(rec[q]))))
+                elif q in rec:
+                    max_abs[q] = math.inf  # a profile of another length: not this model
+                continue
             max_abs[q] = max(max_abs[q], abs(ours[q] - rec[q]))
             scale[q] = max(scale[q], abs(rec[q]))
     if n == 0:

@@ -1,4 +1,5 @@
-"""The seed's Fig. 10 conclusions on a coarse grid (65 deg, k_p 4e6, mu_p 0.35, WOB 35 kN, 5000 m).
+"""The seed's Fig. 10 conclusions on a coarse grid (65 deg, k_p 4e6, mu_p 0.35, WOB 35 kN, 5000 m), on the seed's
+lumped model (SEED_MODEL); the distributed string's maps are in docs/RESULTS.md and test_distributed_claims.py.
 
 The model is bistable (docs/RESULTS.md): from rest every cell lands on the stick-slip cycle; from the `steady`
 initial state the map is the stability of steady rotation. Both are asserted; divergences are named.
@@ -11,6 +12,7 @@ import numpy as np
 
 from drill_twin.config_io import load_config
 from drill_twin.core import vibration as V
+from drill_twin.core.params import SEED_MODEL
 from drill_twin.sweep import Axis, run_sweep
 
 RPM = "drive.rotary_speed_rpm=20,40,60,150"
@@ -20,7 +22,7 @@ RPM = "drive.rotary_speed_rpm=20,40,60,150"
 def sweep(y: str, initial: str, rpm: str = RPM):
     base = load_config(overrides={"well.survey": "auto", "well.inclination_deg": 65.0,
                                   "contact.stiffness_n_m": 4e6, "pipe.friction_coeff": 0.35, "bit.wob_n": 35e3,
-                                  "sim.initial_state": initial})
+                                  "sim.initial_state": initial, **SEED_MODEL})
     return run_sweep(base, Axis.parse(rpm, base), Axis.parse(y, base), duration_s=60.0, settle_s=20.0)
 
 

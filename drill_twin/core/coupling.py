@@ -81,28 +81,60 @@ def survey_for(cfg: Config):
 
 
 @lru_cache(maxsize=4096)
-def _torque_loss(well, pipe, youngs_modulus_pa: float, wob_n: float) -> float:
+def _wall_forces(well, pipe, youngs_modulus_pa: float, wob_n: float):
+    """(depth [m] (n,), friction torque [N m] (n,)) of every pipe wall force of the torque-drag, or None."""
     from .params import BhaParams
 
     cfg = Config(well=well, pipe=pipe, bha=BhaParams(youngs_modulus_pa=youngs_modulus_pa))
-    return _soft_string_loss(cfg, wob_n)
+    survey = survey_for(cfg)
+    if survey is None:
+        return None
+    from .torque_drag import torque_drag
+
+    p = cfg.pipe
+    res = torque_drag(survey, wob_n=wob_n, bit_torque_n_m=0.0, mu=p.friction_coeff, model=p.torque_drag_model,
+                      pipe_od_m=p.od_m, pipe_id_m=p.id_m, tool_joint_od_m=p.tool_joint_od_m,
+                      joint_length_m=p.joint_length_m, steel_density_kg_m3=p.density_kg_m3,
+                      mud_density_kg_m3=cfg.well.mud_density_kg_m3, youngs_modulus_pa=cfg.bha.youngs_modulus_pa)
+    md = res.md_m
+    # Soft string: the force of the pipe joint between nodes k and k+1 acts at its middle; stiff: at tool joint k.
+    depth = np.append(0.5 * (md[:-1] + md[1:]), md[-1]) if res.model == "soft" else md.copy()
+    torque = res.mu * 0.5 * p.tool_joint_od_m * res.normal_force_n
+    depth.flags.writeable = False
+    torque.flags.writeable = False
+    return depth, torque, float(res.torque_loss_n_m)
 
 
 def torque_loss_from_well(cfg: Config, wob_n: float) -> float:
     """T_z [N m] for ``cfg`` at ``wob_n`` [N]; cached on the settings it depends on (sweeps share it)."""
-    return _torque_loss(cfg.well, cfg.pipe, cfg.bha.youngs_modulus_pa, float(wob_n))
+    forces = _wall_forces(cfg.well, cfg.pipe, cfg.bha.youngs_modulus_pa, float(wob_n))
+    return 0.0 if forces is None else forces[2]
 
 
-def _soft_string_loss(cfg: Config, wob_n: float) -> float:
-    """T_z [N m]: the soft-string torque loss of rotating on bottom along the configured well."""
-    survey = survey_for(cfg)
-    if survey is None:
-        return 0.0
-    from .torque_drag import torque_drag
+@lru_cache(maxsize=4096)
+def _element_friction(well, pipe, youngs_modulus_pa: float, wob_n: float, n: int) -> np.ndarray:
+    forces = _wall_forces(well, pipe, youngs_modulus_pa, wob_n)
+    dl = pipe.length_m / n
+    if pipe.torque_loss_n_m >= 0.0:  # a fixed T_z: spread as the well's wall forces are, or evenly without a well
+        if forces is None or forces[2] <= 0.0:
+            out = np.full(n, pipe.torque_loss_n_m / n)
+        else:
+            out = _bin(forces[0], forces[1], dl, n) * (pipe.torque_loss_n_m / forces[1].sum())
+    elif forces is None:
+        out = np.zeros(n)
+    else:
+        out = _bin(forces[0], forces[1], dl, n)
+    out.flags.writeable = False
+    return out
 
-    p = cfg.pipe
-    res = torque_drag(survey, wob_n=wob_n, bit_torque_n_m=0.0, mu=p.friction_coeff, model="soft",
-                      pipe_od_m=p.od_m, pipe_id_m=p.id_m, tool_joint_od_m=p.tool_joint_od_m,
-                      joint_length_m=p.joint_length_m, steel_density_kg_m3=p.density_kg_m3,
-                      mud_density_kg_m3=cfg.well.mud_density_kg_m3, youngs_modulus_pa=cfg.bha.youngs_modulus_pa)
-    return float(res.torque_loss_n_m)
+
+def _bin(depth: np.ndarray, torque: np.ndarray, dl: float, n: int) -> np.ndarray:
+    idx = np.clip(np.floor(depth / dl).astype(np.int64), 0, n - 1)
+    return np.bincount(idx, weights=torque, minlength=n).astype(float)
+
+
+def element_friction(cfg: Config, wob_n: float) -> np.ndarray:
+    """Dynamic friction torque T_i [N m] of each of the ``string.elements`` pipe elements at ``wob_n`` [N]
+    (read-only, cached): mu_p r_tj times the wall forces of the torque-drag (``pipe.torque_drag_model``) whose
+    points fall in element i (MODEL.md 7.2). Sums to T_z."""
+    return _element_friction(cfg.well, cfg.pipe, cfg.bha.youngs_modulus_pa, float(wob_n), int(cfg.string.elements))

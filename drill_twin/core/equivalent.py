@@ -60,18 +60,43 @@ class Equivalent:
         return self.kr0 - self.kr_wob * wob_n - self.kr_tq * bit_torque_n_m
 
 
+def couette_per_length(viscosity_pa_s: float, r_inner_m: float, r_outer_m: float) -> float:
+    """Viscous torque per length and per angular speed of a cylinder turning in a concentric hole [N m s/m].
+
+    Exact laminar Couette flow: T = 4 pi mu L r1^2 r2^2 omega / (r2^2 - r1^2) (MODEL.md 7.3).
+    """
+    r1, r2 = r_inner_m**2, r_outer_m**2
+    return 4.0 * math.pi * viscosity_pa_s * r1 * r2 / (r2 - r1)
+
+
+def lateral_weight(cfg: Config, m: float) -> float:
+    """Gravity load across the hole on the BHA [N] (MODEL.md 3.3): the buoyed, modally weighted (2/pi) q_b L
+    sin(alpha) (``bha.lateral_load = buoyed_modal``) or the paper's m g sin(alpha) with Eq. 5's m (``paper``)."""
+    b, w = cfg.bha, cfg.well
+    sin_a = math.sin(math.radians(w.inclination_deg))
+    if b.lateral_load == "paper":
+        return m * G_ACC * sin_a
+    q_b = (b.density_kg_m3 - w.mud_density_kg_m3) * G_ACC * math.pi / 4.0 * (b.collar_od_m**2 - b.collar_id_m**2)
+    return 2.0 / math.pi * q_b * b.length_m * sin_a
+
+
 def equivalent(cfg: Config) -> Equivalent:
-    """Compute the lumped quantities of Eq. 5-9 from the configuration."""
+    """Compute the lumped quantities of Eq. 5-9 from the configuration.
+
+    With ``string.model = distributed`` the drill pipe is not lumped into the BHA: J is the collars' own inertia
+    and c_t their exact Couette damping (the pipe's inertia and damping sit on its elements, MODEL.md 7).
+    """
     b, p, w = cfg.bha, cfg.pipe, cfg.well
     L = b.length_m
     D, Di = b.collar_od_m, b.collar_id_m
     rho_f = w.mud_density_kg_m3
+    lumped = cfg.string.model == "lumped"
     # Eq. 5: first-mode (sin) modal mass, steel + internal mud + added mass; the /8 is (pi/4)*(1/2).
     m = math.pi * b.density_kg_m3 * (D**2 - Di**2) * L / 8.0 + math.pi * rho_f * (Di**2 + b.added_mass_coeff * D**2) * L / 8.0
-    # Inertia: a third of the pipe's polar inertia (Rayleigh, linear twist) plus the BHA's.
+    # Inertia: the BHA's own, plus (lumped) a third of the pipe's polar inertia (Rayleigh, linear twist).
     j_pipe = p.density_kg_m3 * math.pi / 32.0 * (p.od_m**4 - p.id_m**4) * p.length_m
     j_bha = b.density_kg_m3 * math.pi / 32.0 * (D**4 - Di**4) * L
-    J = b.inertia_kg_m2 if b.inertia_kg_m2 > 0.0 else j_pipe / 3.0 + j_bha
+    J = b.inertia_kg_m2 if b.inertia_kg_m2 > 0.0 else (j_pipe / 3.0 + j_bha if lumped else j_bha)
     EI = b.youngs_modulus_pa * math.pi / 64.0 * (D**4 - Di**4)
     kr0 = EI * math.pi**4 / (2.0 * L**3)  # Eq. 6
     kr_wob = math.pi**2 / (2.0 * L)
@@ -79,11 +104,14 @@ def equivalent(cfg: Config) -> Equivalent:
     kt = p.shear_modulus_pa * math.pi * (p.od_m**4 - p.id_m**4) / (32.0 * p.length_m)  # Eq. 7
     cb = 2.0 / (3.0 * math.pi) * rho_f * b.drag_coeff * D * L  # Eq. 8, a quadratic-drag coefficient [kg/m]
     gap = w.hole_diameter_m - D
-    # Eq. 9 corrected (Couette shear of the annulus): pi mu L D^3 / (2 (D_z - D)), for the BHA and for the
-    # pipe weighted by its linear mode shape (L_p/3).
-    gap_p = w.hole_diameter_m - p.od_m
-    ct = math.pi * w.mud_viscosity_pa_s / 2.0 * (L * D**3 / gap + p.length_m / 3.0 * p.od_m**3 / gap_p)
-    weight_lat = m * G_ACC * math.sin(math.radians(w.inclination_deg))
+    if lumped:
+        # Eq. 9 corrected (thin-gap Couette shear of the annulus): pi mu L D^3 / (2 (D_z - D)), for the BHA and
+        # for the pipe weighted by its linear mode shape (L_p/3). Kept as it was for the seed's model.
+        gap_p = w.hole_diameter_m - p.od_m
+        ct = math.pi * w.mud_viscosity_pa_s / 2.0 * (L * D**3 / gap + p.length_m / 3.0 * p.od_m**3 / gap_p)
+    else:
+        ct = couette_per_length(w.mud_viscosity_pa_s, D / 2.0, w.hole_diameter_m / 2.0) * L
+    weight_lat = lateral_weight(cfg, m)
     return Equivalent(m=m, J=J, EI=EI, kr0=kr0, kr_wob=kr_wob, kr_tq=kr_tq, kt=kt, cb=cb, ct=ct, delta=gap / 2.0,
                       R=D / 2.0, r_tj=p.tool_joint_od_m / 2.0, weight_lat=weight_lat)
 
@@ -100,25 +128,57 @@ def critical_wob_n(cfg: Config) -> float:
 RK4_LIMIT = 2.0
 
 
-def check_step_stability(cfg: Config, torque_loss_n_m: float | None = None, eq: Equivalent | None = None) -> None:
-    """Reject a step dt_s too large for the stiffest linearised term (contact spring, friction ramps)."""
-    eq = eq or equivalent(cfg)
+def _reject(cfg: Config, rate: float, what: str) -> None:
+    """Raise if ``rate`` [1/s] (a bound on |lambda| of a linearised term) breaks RK4's limit at ``sim.dt_s``."""
     dt = cfg.sim.dt_s
-    c = cfg.contact
-    k_wall = math.sqrt(c.stiffness_n_m / eq.m)  # contact spring frequency [rad/s]
-    limit = RK4_LIMIT / dt
-    if k_wall > limit:
-        raise ParameterError("sim.dt_s", dt, f"<= {RK4_LIMIT / k_wall:.3g} s",
-                             f"the wall spring k_p = {c.stiffness_n_m:g} N/m makes RK4 unstable")
+    if rate * dt > RK4_LIMIT:
+        raise ParameterError("sim.dt_s", dt, f"<= {RK4_LIMIT / rate:.3g} s", f"{what} makes RK4 unstable")
+
+
+def check_step_stability(cfg: Config, torque_loss_n_m: float | None = None, eq: Equivalent | None = None,
+                         elements=None, friction_n_m: np.ndarray | None = None) -> None:
+    """Reject a step dt_s too large for the stiffest linearised terms (MODEL.md 3.10).
+
+    Each term's eigenvalue bound |lambda| (spring sqrt(k/m) plus damping c/m, friction ramp slope over inertia)
+    must satisfy |lambda| dt <= RK4_LIMIT. ``elements`` / ``friction_n_m`` (the distributed string's
+    :class:`~drill_twin.core.distributed.StringElements` and T_i) add the pipe elements' terms.
+    """
+    eq = eq or equivalent(cfg)
+    c, d = cfg.contact, cfg.drive
+    _reject(cfg, math.sqrt(c.stiffness_n_m / eq.m) + c.damping_n_s_m / eq.m,
+            f"the wall contact (k_p = {c.stiffness_n_m:g} N/m, c = {c.damping_n_s_m:g} N*s/m)")
     # Friction ramp of Fig. 2(b) under the largest plausible normal force (the full lateral weight plus k_r*delta).
     fn = eq.weight_lat + eq.kr0 * eq.delta + 1.0
-    lam_lat = c.mu_static * fn / c.critical_velocity_m_s / eq.m
-    if lam_lat > limit:
-        raise ParameterError("sim.dt_s", dt, f"<= {RK4_LIMIT / lam_lat:.3g} s",
-                             "the wall-friction ramp below contact.critical_velocity_m_s is too stiff for RK4")
-    if torque_loss_n_m is not None and torque_loss_n_m > 0.0:
-        slope = torque_loss_n_m * cfg.pipe.static_friction_ratio * eq.r_tj / c.critical_velocity_m_s
-        lam = slope / eq.J
-        if lam > limit:
-            raise ParameterError("sim.dt_s", dt, f"<= {RK4_LIMIT / lam:.3g} s",
-                                 f"the pipe-friction ramp of T_z = {torque_loss_n_m:.0f} N m is too stiff for RK4")
+    _reject(cfg, c.mu_static * fn / c.critical_velocity_m_s / eq.m,
+            "the wall-friction ramp below contact.critical_velocity_m_s")
+    if elements is None and cfg.string.model == "distributed":
+        from .distributed import string_elements
+
+        elements = string_elements(cfg)
+    if elements is None:
+        if torque_loss_n_m is not None and torque_loss_n_m > 0.0:
+            slope = torque_loss_n_m * cfg.pipe.static_friction_ratio * eq.r_tj / c.critical_velocity_m_s
+            _reject(cfg, slope / eq.J, f"the pipe-friction ramp of T_z = {torque_loss_n_m:.0f} N m")
+        k_top = eq.kt
+    else:
+        _check_elements(cfg, eq, elements, friction_n_m)
+        k_top = float(elements.stiffness_n_m_rad[0])
+    if d.mode != "speed":  # the drive rotor on the top spring, and (pi) the controller's gains
+        rate = math.sqrt(k_top / d.inertia_kg_m2)
+        if d.mode == "pi":
+            rate += d.pi_kp_n_m_s_rad / d.inertia_kg_m2 + math.sqrt(d.pi_ki_n_m_rad / d.inertia_kg_m2)
+        _reject(cfg, rate, f"the top drive (drive.inertia_kg_m2 = {d.inertia_kg_m2:g} kg*m^2"
+                + (f", PI gains {d.pi_kp_n_m_s_rad:g} / {d.pi_ki_n_m_rad:g})" if d.mode == "pi" else ")"))
+
+
+def _check_elements(cfg: Config, eq: Equivalent, el, friction_n_m: np.ndarray | None) -> None:
+    """The chain's highest mode (Gershgorin: sqrt(2 (k_i + k_i+1) / J_i)), its damping and friction ramps."""
+    k, j = el.stiffness_n_m_rad, el.inertia_kg_m2
+    rate = float(np.max(np.sqrt(2.0 * (k[:-1] + k[1:]) / j) + el.damping_n_m_s_rad / j))
+    _reject(cfg, max(rate, math.sqrt(2.0 * k[-1] / eq.J) + eq.ct / eq.J),
+            f"the pipe elements (string.elements = {el.n}, {el.length_m:.3g} m each)")
+    if friction_n_m is not None and len(friction_n_m):
+        slope = friction_n_m * cfg.pipe.static_friction_ratio * eq.r_tj / cfg.contact.critical_velocity_m_s
+        worst = int(np.argmax(slope / j))
+        _reject(cfg, float(slope[worst] / j[worst]),
+                f"the pipe-friction ramp of element {worst} ({friction_n_m[worst]:.0f} N m)")

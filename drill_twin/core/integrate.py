@@ -1,4 +1,4 @@
-"""Fixed-step classical RK4 over the rotor kernel, deterministic (same inputs -> bit-identical outputs).
+"""Fixed-step classical RK4 over the string kernel (lumped or distributed, :func:`.distributed.rhs`), deterministic (same inputs -> bit-identical outputs).
 
 Inputs are held constant over a step (zero-order hold). A step whose result is not finite is undone and reported by
 status, never raised: the caller decides (the simulator reports a numerical fault and can be reset).
@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import njit, prange
-from .rotor import (MODE_SPEED, N_OUT, N_STATE, P_DELTA, P_MODE, S_VX, S_VY, S_W, S_WTD, S_X, S_Y, U_SPEED,
-                    finish_outputs, rhs)
+from .distributed import rhs
+from .rotor import MODE_SPEED, N_OUT, P_DELTA, P_MODE, S_VX, S_VY, S_W, S_WTD, S_X, S_Y, U_SPEED, finish_outputs
 from .vibration import vib_update
 
 STATUS_OK = 0
@@ -48,20 +48,21 @@ def advance(s, u, p, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     estimators (``vstate``, ``vblocks``, ``pv`` of :mod:`.vibration`) are fed after every step, at time
     (step0 + k + 1) * dt. On a non-finite result the last finite state is kept and STATUS_NONFINITE returned.
     """
-    k1 = np.empty(N_STATE)
-    k2 = np.empty(N_STATE)
-    k3 = np.empty(N_STATE)
-    k4 = np.empty(N_STATE)
-    tmp = np.empty(N_STATE)
-    prev = np.empty(N_STATE)
-    scratch = np.empty(N_STATE)
+    n_state = s.shape[0]
+    k1 = np.empty(n_state)
+    k2 = np.empty(n_state)
+    k3 = np.empty(n_state)
+    k4 = np.empty(n_state)
+    tmp = np.empty(n_state)
+    prev = np.empty(n_state)
+    scratch = np.empty(n_state)
     o2 = np.empty(N_OUT)
     delta = p[P_DELTA]
     for k in range(n_steps):
         prev[:] = s
         rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2)
         total = 0.0
-        for i in range(N_STATE):
+        for i in range(n_state):
             total += s[i]
         if not np.isfinite(total):
             s[:] = prev
@@ -81,7 +82,7 @@ def advance(s, u, p, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
 
 @njit(parallel=True)
 def advance_batch(S, U, P, dt, n_steps, O, step0, VS, VB, PV, status):
-    """Batch form of :func:`advance` with the monitor on: row i of S (N, 9), U (N, 3), P (N, 29), O (N, 13),
+    """Batch form of :func:`advance` with the monitor on: row i of S (N, n_state), U (N, 3), P (N, n_param), O (N, 13),
     VS (N, vibration.N_STATE), VB (N, n_blocks, vibration.N_BLOCK_FIELDS) is one scenario; PV is shared."""
     for i in prange(S.shape[0]):
         st, _ = advance(S[i], U[i], P[i], dt, n_steps, O[i], step0, VS[i], VB[i], PV, True)

@@ -33,7 +33,11 @@ class BhaParams:
     added_mass_coeff: float = setting(1.7, "-", 0.0, 10.0, "C_A: fluid added-mass coefficient (Table 1)")
     drag_coeff: float = setting(1.0, "-", 0.0, 10.0, "C_d: lateral fluid drag coefficient (Table 1)")
     inertia_kg_m2: float = setting(0.0, "kg*m^2", 0.0, 1e6,
-                                   "J override; 0 = J_pipe/3 + J_BHA from the geometry (MODEL.md 3.2)")
+                                   "J override; 0 = from the geometry: J_BHA (distributed) or J_pipe/3 + J_BHA "
+                                   "(lumped) (MODEL.md 3.2)")
+    lateral_load: str = setting("buoyed_modal", "",
+                                doc="gravity across the hole: buoyed_modal = (2/pi) q_b L sin(alpha), paper = "
+                                    "m g sin(alpha) of Eq. 3 (MODEL.md 3.3)", choices=("buoyed_modal", "paper"))
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,20 @@ class PipeParams:
                                            "static/dynamic ratio of the pipe friction torque (MODEL.md 3.6)")
     torque_loss_n_m: float = setting(-1.0, "N*m", -1.0, 1e6,
                                      "T_z fixed value; -1 = computed by torque-drag along the well (MODEL.md 3.6)")
+    torque_drag_model: str = setting("soft", "", doc="torque-drag model of the pipe's wall forces: soft | stiff "
+                                     "(MODEL.md 4)", choices=("soft", "stiff"))
+
+
+@dataclass(frozen=True)
+class StringParams:
+    """How the drill pipe's torsion is modelled (MODEL.md 7)."""
+
+    model: str = setting("distributed", "", doc="distributed = N torsional elements carrying the pipe friction "
+                         "where the torque-drag puts it; lumped = the seed's 3-DOF model (MODEL.md 7)",
+                         choices=("distributed", "lumped"), live=False)
+    elements: int = setting(50, "-", 1, 500, "N: torsional pipe elements of the distributed string (MODEL.md 7.4)",
+                            live=False)
+    output_rate_hz: float = setting(10.0, "Hz", 0.0, 1000.0, "rate of string/joint_states", lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -120,7 +138,13 @@ class SimParams:
     dt_s: float = setting(1e-3, "s", 1e-6, 1e-2, "fixed RK4 step", live=False)
     duration_s: float = setting(60.0, "s", 0.0, 1e6, "offline run length", lo_open=True)
     output_rate_hz: float = setting(100.0, "Hz", 0.0, 10000.0, "state output rate", lo_open=True)
-    initial_state: str = setting("rest", "", doc="rest | steady (MODEL.md 3.9)", choices=("rest", "steady"))
+    initial_state: str = setting("rest", "", doc="rest | steady | off_bottom (MODEL.md 3.9)",
+                                 choices=("rest", "steady", "off_bottom"))
+    spinup_s: float = setting(10.0, "s", 0.0, 600.0, "off_bottom: ramp of the rotary speed from 0 to the setpoint "
+                              "with WOB 0")
+    off_bottom_s: float = setting(5.0, "s", 0.0, 600.0, "off_bottom: rotation at the setpoint off bottom before "
+                                  "the WOB is applied")
+    wob_ramp_s: float = setting(10.0, "s", 0.0, 600.0, "off_bottom: ramp of the WOB from 0 to the setpoint")
 
 
 def _vibration_default():
@@ -135,6 +159,7 @@ class Config:
 
     bha: BhaParams = field(default_factory=BhaParams)
     pipe: PipeParams = field(default_factory=PipeParams)
+    string: StringParams = field(default_factory=StringParams)
     well: WellParams = field(default_factory=WellParams)
     contact: ContactParams = field(default_factory=ContactParams)
     bit: BitParams = field(default_factory=BitParams)
@@ -169,6 +194,11 @@ def validate(cfg: Config) -> Config:
     d = cfg.drive
     _require(d.rotary_speed_rpm <= d.max_rotary_speed_rpm, "drive.rotary_speed_rpm", d.rotary_speed_rpm,
              f"<= drive.max_rotary_speed_rpm = {d.max_rotary_speed_rpm:g} rpm")
+    ratio = cfg.sim.output_rate_hz / cfg.string.output_rate_hz
+    _require(cfg.string.model == "lumped" or (ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio),
+             "string.output_rate_hz",
+             cfg.string.output_rate_hz, f"sim.output_rate_hz = {cfg.sim.output_rate_hz:g} Hz divided by a whole "
+             "number (string/joint_states goes with every k-th state sample)")
     from .equivalent import critical_wob_n
 
     wob_crit = critical_wob_n(cfg)
@@ -178,6 +208,11 @@ def validate(cfg: Config) -> Config:
 
     check_step_stability(cfg)
     return cfg
+
+
+#: The seed's 3-DOF model as it is (corrected): the lumped string and the paper's gravity load. Logs written before
+#: these settings existed were made by it, so re-simulation fills their missing keys from here (MODEL.md 6).
+SEED_MODEL = {"string.model": "lumped", "bha.lateral_load": "paper"}
 
 
 def rpm_to_rad_s(rpm: float) -> float:

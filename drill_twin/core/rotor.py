@@ -34,8 +34,8 @@ N_INPUT = 3
 
 # --- packed parameters ----------------------------------------------------------------------------------------------
 (P_M, P_J, P_E, P_KR0, P_KRW, P_KRT, P_KT, P_CB, P_CT, P_DELTA, P_R, P_KP, P_CC, P_MUS, P_MUD, P_VST, P_WLAT,
- P_TZ, P_TZR, P_RTJ, P_B0, P_B1, P_B2, P_B3, P_MODE, P_JTD, P_KPI, P_KII, P_TLIM) = range(29)
-N_PARAM = 29
+ P_TZ, P_TZR, P_RTJ, P_B0, P_B1, P_B2, P_B3, P_MODE, P_JTD, P_KPI, P_KII, P_TLIM, P_NEL) = range(30)
+N_PARAM = 30  # P_NEL: pipe elements of the distributed string (0 = lumped); their arrays follow (distributed.py)
 MODE_SPEED, MODE_TORQUE, MODE_PI = 0, 1, 2
 MODES = {"speed": MODE_SPEED, "torque": MODE_TORQUE, "pi": MODE_PI}
 
@@ -61,8 +61,12 @@ def pi_motor(s, u, p):
 
 
 @njit
-def rhs(s, u, p, ds, o):
-    """Fill ``ds`` (d state/dt, shape (9,)) and ``o`` (derived outputs, shape (13,)) for state ``s``, inputs ``u``."""
+def bha_rhs(s, u, p, tpipe, tz, ds, o):
+    """Fill the BHA rows (x, y, phi) of ``ds`` and the BHA outputs of ``o``.
+
+    ``tpipe`` [N m] is the drill pipe's torque on the BHA (its lowest spring), ``tz`` [N m] the pipe friction
+    applied at the BHA (the lumped model's T_z; 0 for the distributed string, whose friction sits on its elements).
+    """
     x, y, phi, vx, vy, w = s[S_X], s[S_Y], s[S_PHI], s[S_VX], s[S_VY], s[S_W]
     m, e = p[P_M], p[P_E]
     fn, ft, f1, f2, vr, contact = wall_contact(x, y, vx, vy, w, p[P_DELTA], p[P_R], p[P_KP], p[P_CC],
@@ -70,14 +74,12 @@ def rhs(s, u, p, ds, o):
     wob = u[U_WOB]
     tbit = bit_torque(w, wob, p[P_B0], p[P_B1], p[P_B2], p[P_B3])
     kr = p[P_KR0] - p[P_KRW] * wob - p[P_KRT] * tbit  # Eq. 6 with the current WOB and bit torque
-    tz = p[P_TZ] * stribeck(w * p[P_RTJ], p[P_TZR], 1.0, p[P_VST])  # pipe friction (MODEL.md 3.6)
     tl = p[P_R] * ft  # wall friction torque (virtual work at the collar surface)
-    tspring = p[P_KT] * (s[S_TD] - phi)  # the drill pipe's torque on the BHA = surface torque
     sp, cp = math.sin(phi), math.cos(phi)
     speed = math.sqrt(vx * vx + vy * vy)
     r1 = f1 - p[P_CB] * speed * vx - kr * x + m * e * w * w * cp
     r2 = f2 - p[P_CB] * speed * vy - kr * y - p[P_WLAT] + m * e * w * w * sp
-    r3 = tspring - p[P_CT] * w - p[P_WLAT] * e * cp - tl - tbit - tz
+    r3 = tpipe - p[P_CT] * w - p[P_WLAT] * e * cp - tl - tbit - tz
     a = -m * e * sp
     b = m * e * cp
     acc_phi = (r3 - (a * r1 + b * r2) / m) / p[P_J]
@@ -87,9 +89,26 @@ def rhs(s, u, p, ds, o):
     ds[S_VX] = (r1 - a * acc_phi) / m
     ds[S_VY] = (r2 - b * acc_phi) / m
     ds[S_W] = acc_phi
+    o[O_FN] = fn
+    o[O_FT] = ft
+    o[O_F1] = f1
+    o[O_F2] = f2
+    o[O_TL] = tl
+    o[O_TBIT] = tbit
+    o[O_TZ] = tz
+    o[O_VR] = vr
+    o[O_CONTACT] = contact
+    o[O_WHIRL] = 0.0  # filled by finish_outputs: atan2 is not needed inside the RK4 stages
+    o[O_KR] = kr
+
+
+@njit
+def drive_rhs(s, u, p, ttop, ds, o):
+    """Fill the top-drive rows (theta_td, w_td, PI integral) of ``ds``; ``ttop`` [N m] is the torque in the
+    string's top spring (the surface torque), which loads the drive."""
     mode = int(p[P_MODE])
     if mode == MODE_SPEED:
-        tmotor = tspring
+        tmotor = ttop
         ds[S_TD] = u[U_SPEED]
         ds[S_WTD] = 0.0
         ds[S_ZPI] = 0.0
@@ -100,20 +119,18 @@ def rhs(s, u, p, ds, o):
         else:
             tmotor, ds[S_ZPI] = pi_motor(s, u, p)
         ds[S_TD] = s[S_WTD]
-        ds[S_WTD] = (tmotor - tspring) / p[P_JTD]
-    o[O_FN] = fn
-    o[O_FT] = ft
-    o[O_F1] = f1
-    o[O_F2] = f2
-    o[O_TL] = tl
-    o[O_TBIT] = tbit
-    o[O_TZ] = tz
-    o[O_TSURF] = tspring
-    o[O_VR] = vr
-    o[O_CONTACT] = contact
-    o[O_WHIRL] = 0.0  # filled by finish_outputs: atan2 is not needed inside the RK4 stages
-    o[O_KR] = kr
+        ds[S_WTD] = (tmotor - ttop) / p[P_JTD]
+    o[O_TSURF] = ttop
     o[O_TMOTOR] = tmotor
+
+
+@njit
+def rhs(s, u, p, ds, o):
+    """The lumped model (the seed's): fill ``ds`` (shape (9,)) and ``o`` (shape (13,)) for state ``s``."""
+    tz = p[P_TZ] * stribeck(s[S_W] * p[P_RTJ], p[P_TZR], 1.0, p[P_VST])  # pipe friction (MODEL.md 3.6)
+    tspring = p[P_KT] * (s[S_TD] - s[S_PHI])  # the drill pipe's torque on the BHA = surface torque
+    bha_rhs(s, u, p, tspring, tz, ds, o)
+    drive_rhs(s, u, p, tspring, ds, o)
 
 
 @njit
@@ -137,4 +154,5 @@ def pack(eq, cfg, torque_loss_n_m: float) -> np.ndarray:
     p[P_B0], p[P_B1], p[P_B2], p[P_B3] = bt.b0_m, bt.b1_s_rad, bt.b2_s_rad, bt.b3_s2_rad2
     p[P_MODE] = MODES[d.mode]
     p[P_JTD], p[P_KPI], p[P_KII], p[P_TLIM] = d.inertia_kg_m2, d.pi_kp_n_m_s_rad, d.pi_ki_n_m_rad, d.torque_limit_n_m
+    p[P_NEL] = 0.0
     return p

@@ -18,11 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import distributed as D
 from . import rotor as R
 from .equivalent import Equivalent, check_step_stability, critical_wob_n, equivalent
 from .errors import ParameterError
 from .integrate import STATUS_OK, advance
-from .params import Config, DriveParams, rpm_to_rad_s, validate
+from .params import Config, DriveParams, SimParams, rpm_to_rad_s, validate
 from .settings import replace_dotted, spec_of
 from .vibration import VibrationMonitor
 
@@ -38,14 +39,37 @@ class StepResult:
 
 @dataclass(frozen=True)
 class Snapshot:
-    """State and derived outputs at time ``t_s`` [s] (SI; see rotor.STATE_NAMES / OUTPUT_NAMES)."""
+    """State and derived outputs at time ``t_s`` [s] (SI; see rotor.STATE_NAMES / OUTPUT_NAMES).
+
+    ``state`` has 9 + 2N entries: rotor.STATE_NAMES, then the N pipe elements' angles [rad] and speeds [rad/s]
+    (distributed string, top first; N = 0 for the lumped model). ``element_friction_n_m`` (N,) is each element's
+    friction torque [N m] at this state.
+    """
 
     t_s: float
-    state: np.ndarray  # (9,)
+    state: np.ndarray  # (9 + 2N,)
     outputs: np.ndarray  # (13,)
     commands: np.ndarray  # (3,) applied speed [rad/s], WOB [N], top-drive torque [N m]
     torque_loss_n_m: float
     fault: str
+    targets: np.ndarray | None = None  # (3,) the setpoints; = commands except during the off_bottom start
+    element_friction_n_m: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # (N,)
+
+    def __post_init__(self) -> None:
+        if self.targets is None:
+            object.__setattr__(self, "targets", self.commands)
+
+    @property
+    def n_elements(self) -> int:
+        return (self.state.shape[0] - R.N_STATE) // 2
+
+    @property
+    def element_angles_rad(self) -> np.ndarray:
+        return self.state[R.N_STATE:R.N_STATE + self.n_elements]
+
+    @property
+    def element_speeds_rad_s(self) -> np.ndarray:
+        return self.state[R.N_STATE + self.n_elements:]
 
     def __getitem__(self, name: str) -> float:
         if name in R.STATE_NAMES:
@@ -64,15 +88,39 @@ def static_lateral_position(eq: Equivalent, wob_n: float, kp: float) -> float:
     return -(w + kp * eq.delta) / (kr + kp)
 
 
+#: The off_bottom start updates its setpoints at this period [s] (a rig controller's cycle), between RK4 calls.
+PROCEDURE_TICK_S = 0.01
+
+
+def procedure_end_s(sim: SimParams) -> float:
+    """Time [s] at which the off_bottom start hands over to the setpoints (MODEL.md 3.9)."""
+    return sim.spinup_s + sim.off_bottom_s + sim.wob_ramp_s
+
+
+def off_bottom_commands(t_s, speed_rad_s, wob_n, sim: SimParams):
+    """Applied (speed [rad/s], WOB [N]) of the off_bottom start at time ``t_s`` [s] for the setpoints
+    (scalars or arrays): the speed ramps from 0 over ``spinup_s`` with WOB 0, turns ``off_bottom_s`` off bottom,
+    then the WOB ramps from 0 over ``wob_ramp_s``."""
+    t = np.asarray(t_s, dtype=float)
+    f_speed = np.clip(t / sim.spinup_s, 0.0, 1.0) if sim.spinup_s > 0.0 else np.ones_like(t)
+    t_tag = sim.spinup_s + sim.off_bottom_s
+    if sim.wob_ramp_s > 0.0:
+        f_wob = np.clip((t - t_tag) / sim.wob_ramp_s, 0.0, 1.0)
+    else:
+        f_wob = (t >= t_tag).astype(float)
+    return speed_rad_s * f_speed, wob_n * f_wob
+
+
 class Simulator:
     """Single-scenario twin: configuration, state, commands, stepping."""
 
     def __init__(self, cfg: Config | None = None) -> None:
         self._cfg = validate(cfg or Config())
+        self._target = np.array([rpm_to_rad_s(self._cfg.drive.rotary_speed_rpm), self._cfg.bit.wob_n,
+                                 self._cfg.drive.torque_n_m])
+        self._cmd = self._target.copy()
         self._build(self._cfg)
         self._monitor = VibrationMonitor(self._cfg.vibration, self._cfg.sim.dt_s)
-        self._cmd = np.array([rpm_to_rad_s(self._cfg.drive.rotary_speed_rpm), self._cfg.bit.wob_n,
-                              self._cfg.drive.torque_n_m])
         self.reset()
 
     # -- configuration -------------------------------------------------------------------------------------------
@@ -87,31 +135,49 @@ class Simulator:
     def _build(self, cfg: Config) -> None:
         self._eq = equivalent(cfg)
         self._wob_crit = critical_wob_n(cfg)
-        tz = self._torque_loss(cfg, cfg.bit.wob_n)
-        check_step_stability(cfg, tz, self._eq)
-        self._p = R.pack(self._eq, cfg, tz)
+        self._el = D.string_elements(cfg) if cfg.string.model == "distributed" else None
+        tz, friction = self._loads(cfg, float(self._cmd[R.U_WOB]))
+        check_step_stability(cfg, tz, self._eq, self._el, friction)
+        p = R.pack(self._eq, cfg, tz)
+        self._p = p if self._el is None else D.pack(p, self._el, friction)
 
-    def _torque_loss(self, cfg: Config, wob_n: float) -> float:
-        """T_z [N m] for this configuration and WOB, evaluated per 100 N of WOB (coupling caches the results)."""
+    def _loads(self, cfg: Config, wob_n: float) -> tuple[float, np.ndarray | None]:
+        """(T_z [N m], T_i (N,) of the distributed string or None) for this configuration and WOB [N], evaluated
+        per 100 N of WOB (coupling caches the results)."""
+        from .coupling import element_friction, torque_loss_from_well
+
+        if self._el is not None:
+            friction = element_friction(cfg, round(wob_n, -2))
+            return float(friction.sum()), friction
         if cfg.pipe.torque_loss_n_m >= 0.0:
-            return cfg.pipe.torque_loss_n_m
-        from .coupling import torque_loss_from_well
+            return cfg.pipe.torque_loss_n_m, None
+        return torque_loss_from_well(cfg, round(wob_n, -2)), None
 
-        return torque_loss_from_well(cfg, round(wob_n, -2))
+    def _apply_wob_loads(self, wob_n: float) -> None:
+        tz, friction = self._loads(self._cfg, wob_n)
+        check_step_stability(self._cfg, tz, self._eq, self._el, friction)
+        if friction is None:
+            self._p[R.P_TZ] = tz
+        else:
+            D.set_friction(self._p, friction)
 
     def configure(self, cfg: Config) -> None:
-        """Validate and apply a new configuration atomically; the state is kept (``reset()`` to restart)."""
+        """Validate and apply a new configuration atomically; the state is kept (``reset()`` to restart) unless
+        the string's layout changed (``string.model`` / ``string.elements``), which restarts it."""
         validate(cfg)
         monitor = self._monitor
         if cfg.vibration != self._cfg.vibration or cfg.sim.dt_s != self._cfg.sim.dt_s:
             monitor = VibrationMonitor(cfg.vibration, cfg.sim.dt_s)  # new thresholds or window: start afresh
-        backup = self._eq, self._p, self._wob_crit
+        backup = self._eq, self._p, self._wob_crit, self._el
         try:
             self._build(cfg)
         except Exception:
-            self._eq, self._p, self._wob_crit = backup
+            self._eq, self._p, self._wob_crit, self._el = backup
             raise
+        old_layout = backup[1].shape
         self._cfg, self._monitor = cfg, monitor
+        if self._p.shape != old_layout:
+            self.reset()
 
     def update(self, **dotted: object) -> None:
         """``sim.update(**{"bit.wob_n": 3e4})``: apply dotted-key changes atomically (validated)."""
@@ -120,9 +186,10 @@ class Simulator:
     # -- commands ------------------------------------------------------------------------------------------------
     def set_commands(self, rotary_speed_rad_s: float | None = None, wob_n: float | None = None,
                      top_drive_torque_n_m: float | None = None) -> None:
-        """Set the applied setpoints (SI). Each is range-checked; a rejected one leaves all unchanged."""
+        """Set the setpoints (SI). Each is range-checked; a rejected one leaves all unchanged. They apply at once,
+        or, during the off_bottom start, as its ramps reach them."""
         d = self._cfg.drive
-        new = self._cmd.copy()
+        new = self._target.copy()
         if rotary_speed_rad_s is not None:
             vmax = rpm_to_rad_s(d.max_rotary_speed_rpm)
             _check_cmd("rotary_speed_rad_s", rotary_speed_rad_s, 0.0, vmax, "rad/s")
@@ -134,35 +201,67 @@ class Simulator:
             spec = _TORQUE_SPEC  # the range of drive.torque_n_m, the setting's one definition
             _check_cmd("top_drive_torque_n_m", top_drive_torque_n_m, spec.lo, spec.hi, spec.unit)
             new[R.U_TORQUE] = top_drive_torque_n_m
-        if new[R.U_WOB] != self._cmd[R.U_WOB]:
-            tz = self._torque_loss(self._cfg, float(new[R.U_WOB]))
-            check_step_stability(self._cfg, tz, self._eq)
-            self._p[R.P_TZ] = tz
-        self._cmd = new
+        applied = self._procedure_commands(new) if self._in_procedure() else new
+        self._apply(applied)
+        self._target = new
+
+    def _apply(self, applied: np.ndarray) -> None:
+        """Make ``applied`` the kernel's inputs, recomputing the pipe loads when the WOB changed."""
+        if applied[R.U_WOB] != self._cmd[R.U_WOB]:
+            self._apply_wob_loads(float(applied[R.U_WOB]))
+        self._cmd = applied.copy()
+
+    def _in_procedure(self) -> bool:
+        return self._procedure and self.t_s < procedure_end_s(self._cfg.sim)
+
+    def _procedure_commands(self, target: np.ndarray) -> np.ndarray:
+        """The off_bottom start's inputs for the tick that begins now (evaluated at the tick's end)."""
+        tick = self._tick_steps()
+        t_end = (self._steps // tick + 1) * tick * self._cfg.sim.dt_s
+        out = target.copy()
+        speed, wob = off_bottom_commands(t_end, target[R.U_SPEED], target[R.U_WOB], self._cfg.sim)
+        out[R.U_SPEED], out[R.U_WOB] = float(speed), float(wob)
+        return out
+
+    def _tick_steps(self) -> int:
+        return max(1, int(round(PROCEDURE_TICK_S / self._cfg.sim.dt_s)))
 
     @property
     def commands(self) -> np.ndarray:
+        """The inputs the kernel applies now (speed [rad/s], WOB [N], torque [N m])."""
         return self._cmd.copy()
+
+    @property
+    def targets(self) -> np.ndarray:
+        """The setpoints (speed [rad/s], WOB [N], torque [N m]); the applied ones follow the off_bottom start."""
+        return self._target.copy()
 
     # -- state -----------------------------------------------------------------------------------------------------
     def reset(self, initial: str | None = None) -> None:
-        """Restore the initial state (``cfg.sim.initial_state`` unless given); parameters and commands are kept."""
+        """Restore the initial state (``cfg.sim.initial_state`` unless given); parameters and setpoints are kept.
+
+        ``rest``: at rest under gravity, no twist; ``steady``: steady rotation at the setpoints; ``off_bottom``: at
+        rest, then the rig's start (off_bottom_commands) brings the setpoints in (MODEL.md 3.9)."""
         mode = initial or self._cfg.sim.initial_state
-        s = np.zeros(R.N_STATE)
+        if mode not in ("rest", "steady", "off_bottom"):
+            raise ParameterError("sim.initial_state", mode, "'rest', 'steady' or 'off_bottom'")
+        self._steps = 0
+        self._procedure = mode == "off_bottom"
+        self._apply(self._procedure_commands(self._target) if self._procedure else self._target.copy())
+        s = np.zeros(D.state_size(int(self._p[R.P_NEL])))
         s[R.S_Y] = static_lateral_position(self._eq, float(self._cmd[R.U_WOB]), self._cfg.contact.stiffness_n_m)
         if mode == "steady":
             from .steady import steady_state
 
             s = steady_state(self._p, self._cmd, s)
-        elif mode != "rest":
-            raise ParameterError("sim.initial_state", mode, "'rest' or 'steady'")
         self._s = s
         self._o = np.zeros(R.N_OUT)
-        self._steps = 0
         self._fault = ""
         self._monitor.reset()
-        scratch = np.zeros(R.N_STATE)
-        R.rhs(self._s, self._cmd, self._p, scratch, self._o)
+        self._refresh_outputs()
+
+    def _refresh_outputs(self) -> None:
+        D.rhs(self._s, self._cmd, self._p, np.zeros(self._s.shape[0]), self._o)
         R.finish_outputs(self._s, self._o)
 
     @property
@@ -178,24 +277,39 @@ class Simulator:
         """Take ``n`` RK4 steps with the current commands. Never raises on numerical failure."""
         if self._fault:
             return StepResult(False, 0, self._fault)
+        n, done = int(n), 0
+        while done < n:
+            k = n - done
+            if self._in_procedure():  # the start's setpoints change at tick boundaries, between kernel calls
+                tick = self._tick_steps()
+                k = min(k, tick - self._steps % tick)
+                self._apply(self._procedure_commands(self._target))
+            elif self._procedure:
+                self._procedure = False
+                self._apply(self._target.copy())
+            status, k_done = self._advance(k)
+            done += k_done
+            if status != STATUS_OK:
+                self._fault = (f"non-finite state at t = {self.t_s:.6f} s; state held at the last finite value, "
+                               "call reset()")
+                log.error(self._fault)
+                return StepResult(False, done, self._fault)
+        return StepResult(True, done)
+
+    def _advance(self, k: int) -> tuple[int, int]:
         vstate, vblocks, pv = self._monitor.arrays
-        status, done = advance(self._s, self._cmd, self._p, self._cfg.sim.dt_s, int(n), self._o, self._steps,
+        status, done = advance(self._s, self._cmd, self._p, self._cfg.sim.dt_s, k, self._o, self._steps,
                                vstate, vblocks, pv, True)
         self._steps += int(done)
-        if status != STATUS_OK:
-            self._fault = (f"non-finite state at t = {self.t_s:.6f} s; state held at the last finite value, "
-                           "call reset()")
-            log.error(self._fault)
-            return StepResult(False, int(done), self._fault)
-        return StepResult(True, int(done))
+        return status, int(done)
 
     def record(self, n_samples: int, every: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Step ``n_samples * every`` times, sampling after every ``every`` steps.
 
-        Returns (t [s] (n,), states (n, 9), outputs (n, 13)); stops early (shorter arrays) on a numerical fault.
+        Returns (t [s] (n,), states (n, 9 + 2N), outputs (n, 13)); stops early (shorter arrays) on a numerical fault.
         """
         t = np.empty(n_samples)
-        states = np.empty((n_samples, R.N_STATE))
+        states = np.empty((n_samples, self._s.shape[0]))
         outs = np.empty((n_samples, R.N_OUT))
         for i in range(n_samples):
             if not self.step(every).ok:
@@ -206,7 +320,8 @@ class Simulator:
         return t, states, outs
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Copies of (state (9,), commands (3,), packed parameters (29,)): one row of the batch engine."""
+        """Copies of (state (9 + 2N,), commands (3,), packed parameters (distributed.param_size(N),)): one row of
+        the batch engine."""
         return self._s.copy(), self._cmd.copy(), self._p.copy()
 
     def vibration(self) -> dict:
@@ -214,18 +329,20 @@ class Simulator:
         return self._monitor.metrics()
 
     def snapshot(self) -> Snapshot:
+        friction = np.zeros(int(self._p[R.P_NEL]))
+        if friction.shape[0]:
+            D.element_friction(self._s, self._p, friction)
         return Snapshot(self.t_s, self._s.copy(), self._o.copy(), self._cmd.copy(), float(self._p[R.P_TZ]),
-                        self._fault)
+                        self._fault, self._target.copy(), friction)
 
     def set_state(self, state: np.ndarray) -> None:
-        """Replace the state vector (shape (9,)); for tests and re-simulation."""
+        """Replace the state vector (shape (9 + 2N,)); for tests and re-simulation."""
         state = np.asarray(state, dtype=float)
-        if state.shape != (R.N_STATE,) or not np.isfinite(state).all():
-            raise ParameterError("state", state, f"{R.N_STATE} finite values")
+        if state.shape != self._s.shape or not np.isfinite(state).all():
+            raise ParameterError("state", state, f"{self._s.shape[0]} finite values")
         self._s = state.copy()
         self._fault = ""
-        R.rhs(self._s, self._cmd, self._p, np.zeros(R.N_STATE), self._o)
-        R.finish_outputs(self._s, self._o)
+        self._refresh_outputs()
 
 
 _TORQUE_SPEC = spec_of(next(f for f in dataclasses.fields(DriveParams) if f.name == "torque_n_m"))

@@ -9,11 +9,43 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import fsolve
 
+from . import distributed as D
 from . import rotor as R
+from .contact import stribeck
 
 
 def steady_state(p: np.ndarray, u: np.ndarray, rest: np.ndarray) -> np.ndarray:
-    """State vector (9,) of steady rotation at u[U_SPEED] [rad/s]; ``rest`` gives the starting guess."""
+    """State vector (9 + 2N,) of steady rotation at u[U_SPEED] [rad/s]; ``rest`` gives the starting guess.
+
+    Distributed string: every element turns at that speed, and each spring carries the torques of everything
+    below it (BHA, then element by element: damping + dynamic friction at that speed).
+    """
+    n = int(p[R.P_NEL])
+    if n == 0:
+        return _steady_bha(p, u, rest)
+    p_bha = p[:R.N_PARAM].copy()
+    p_bha[R.P_TZ], p_bha[R.P_NEL], p_bha[R.P_KT] = 0.0, 0.0, 1.0  # the BHA alone, twist measured in N m
+    bha = _steady_bha(p_bha, u, rest[:R.N_STATE])
+    w = float(u[R.U_SPEED])
+    oj, ok, oc, ot = D.offsets(n)
+    torque = bha[R.S_TD]  # with k_t = 1 the "twist" is the torque the lowest spring must carry [N m]
+    s = np.zeros(D.state_size(n))
+    s[:R.N_STATE] = bha
+    theta = torque / p[ok + n]  # element N-1 leads the BHA (phi = 0) by its spring's twist
+    for i in range(n - 1, -1, -1):
+        s[R.N_STATE + i] = theta
+        torque += p[oc + i] * w + p[ot + i] * stribeck(w * p[R.P_RTJ], p[R.P_TZR], 1.0, p[R.P_VST])
+        theta += torque / p[ok + i]
+    s[R.N_STATE + n:] = w
+    s[R.S_TD] = theta
+    s[R.S_ZPI] = 0.0
+    if int(p[R.P_MODE]) == R.MODE_PI and p[R.P_KII] > 0.0:
+        s[R.S_ZPI] = torque / p[R.P_KII]
+    return s
+
+
+def _steady_bha(p: np.ndarray, u: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """The lumped model's steady state (9,) (MODEL.md 3.9)."""
     w = float(u[R.U_SPEED])
     p0 = p.copy()
     p0[R.P_E] = 0.0  # the mean motion of an unbalanced rotor: no e terms

@@ -36,10 +36,13 @@ STATE_TOPICS: tuple[tuple[str, type], ...] = (
     ("drive/joint_states", JointState),
     ("vibration/state", DiagnosticArray),
 )
+#: The distributed string's profile at its own rate ``string.output_rate_hz`` (a divisor of the state rate): one
+#: joint per pipe element, top first (not published by the lumped model, which has no elements).
+STRING_TOPIC: tuple[str, type] = ("string/joint_states", JointState)
 #: The resolved configuration as YAML, latched (transient-local), republished after each accepted change.
 CONFIG_TOPIC: tuple[str, type] = ("twin/config", String)
-#: The whole output contract: state topics + configuration.
-TOPICS: tuple[tuple[str, type], ...] = STATE_TOPICS + (CONFIG_TOPIC,)
+#: The whole output contract: state topics + the string profile + configuration.
+TOPICS: tuple[tuple[str, type], ...] = STATE_TOPICS + (STRING_TOPIC, CONFIG_TOPIC)
 #: Setpoints in (std_msgs/Float64, SI): rotary speed [rad/s], WOB [N], top-drive torque [N m] (torque mode).
 COMMAND_TOPICS: tuple[tuple[str, type], ...] = (
     ("cmd/rotary_speed", Float64),
@@ -151,6 +154,32 @@ def joint_states(snap: Any, stamp: Time, out: JointState | None = None) -> Joint
     return m
 
 
+def element_joint_names(n: int) -> list[str]:
+    """``pipe_000`` … : the joint names of ``string/joint_states`` (element 0 at the top drive)."""
+    return [f"pipe_{i:03d}" for i in range(n)]
+
+
+def string_joint_states(snap: Any, stamp: Time, out: JointState | None = None) -> JointState:
+    """``string/joint_states``: one joint per pipe element, top first. Position = the element's angle [rad],
+    velocity = its speed [rad/s], effort = its wall-friction torque [N m] (opposing its rotation)."""
+    m = out if out is not None else JointState()
+    _header(m, stamp)
+    n = snap.n_elements
+    if len(m.name) != n:
+        m.name = element_joint_names(n)
+    m.position = [_f(v) for v in snap.element_angles_rad]
+    m.velocity = [_f(v) for v in snap.element_speeds_rad_s]
+    m.effort = [_f(v) for v in snap.element_friction_n_m]
+    return m
+
+
+def string_due(t_s: float, output_rate_hz: float, string_rate_hz: float) -> bool:
+    """Whether the state sample at twin time ``t_s`` [s] also carries ``string/joint_states``: every
+    (output_rate / string_rate)-th sample, counted from t = 0 (the ratio is a whole number, params.validate)."""
+    every = max(1, int(round(output_rate_hz / string_rate_hz)))
+    return int(round(t_s * output_rate_hz)) % every == 0
+
+
 def _text(value: Any) -> str:
     if isinstance(value, str):
         return value
@@ -250,7 +279,7 @@ def diagnostics_message(statuses: list[DiagnosticStatus], stamp: Time) -> Diagno
 
 
 __all__ = ["CLOCK_TOPIC", "COMMAND_TOPICS", "CONFIG_TOPIC", "FRAME_ID", "JOINT_NAMES", "NOT_AVAILABLE",
-           "STATE_TOPICS", "TOPICS", "VIBRATION_KEYS", "VIBRATION_STATUS_NAME", "bha_velocity",
+           "STATE_TOPICS", "STRING_TOPIC", "TOPICS", "VIBRATION_KEYS", "VIBRATION_STATUS_NAME", "bha_velocity",
            "bit_angular_velocity", "clock_message", "config_message", "contact_wrench", "diagnostics_message",
            "joint_states", "lateral_position", "metric", "snapshot_fault", "stamp_from_ns", "state_messages",
-           "status_message", "type_name", "vibration_level", "vibration_state"]
+           "status_message", "string_due", "string_joint_states", "type_name", "vibration_level", "vibration_state"]

@@ -33,7 +33,8 @@ class ContractLogWriter:
         self._msgs: dict = {}
         yaml_text = dump_yaml(cfg)
         self._w.add_drill_twin_metadata(yaml_text)
-        for topic, msg_type in C.STATE_TOPICS:
+        self._string = cfg.string.model == "distributed"
+        for topic, msg_type in C.STATE_TOPICS + ((C.STRING_TOPIC,) if self._string else ()):
             self._w.add_channel(topic_path(topic, namespace), C.type_name(msg_type), reliable_qos_yaml(10))
         cfg_topic = topic_path(C.CONFIG_TOPIC[0], namespace)
         self._w.add_channel(cfg_topic, C.type_name(C.CONFIG_TOPIC[1]), transient_local_qos_yaml(1))
@@ -44,8 +45,8 @@ class ContractLogWriter:
     def _write_commands(self, snap) -> None:
         from std_msgs.msg import Float64
 
-        values = {"cmd/rotary_speed": snap.commands[R.U_SPEED], "cmd/wob": snap.commands[R.U_WOB],
-                  "cmd/top_drive_torque": snap.commands[R.U_TORQUE]}
+        values = {"cmd/rotary_speed": snap.targets[R.U_SPEED], "cmd/wob": snap.targets[R.U_WOB],
+                  "cmd/top_drive_torque": snap.targets[R.U_TORQUE]}
         for topic, _ in C.COMMAND_TOPICS:
             self._w.write_message(topic_path(topic, self._ns), Float64(data=float(values[topic])), 0)
             self.count += 1
@@ -57,6 +58,10 @@ class ContractLogWriter:
         t_ns = int(round(snap.t_s * 1e9))
         stamp = C.stamp_from_ns(t_ns)
         msgs = C.state_messages(snap, metrics, self._cfg.well.name, stamp, self._msgs, snap.fault)
+        if self._string and C.string_due(snap.t_s, self._cfg.sim.output_rate_hz, self._cfg.string.output_rate_hz):
+            msgs = dict(msgs)
+            msgs[C.STRING_TOPIC[0]] = C.string_joint_states(snap, stamp, self._msgs.get(C.STRING_TOPIC[0]))
+            self._msgs[C.STRING_TOPIC[0]] = msgs[C.STRING_TOPIC[0]]
         for topic, msg in msgs.items():
             self._w.write_message(topic_path(topic, self._ns), msg, t_ns)
             self.count += 1

@@ -44,7 +44,7 @@ class SimNode(Node):
         q = self.settings.qos
         rel = ReliabilityPolicy.RELIABLE if q.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT
         qos = QoSProfile(depth=q.depth, reliability=rel)
-        self._pubs = {topic: self.create_publisher(t, topic, qos) for topic, t in C.STATE_TOPICS}
+        self._pubs = {topic: self.create_publisher(t, topic, qos) for topic, t in C.STATE_TOPICS + (C.STRING_TOPIC,)}
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._config_pub = self.create_publisher(C.CONFIG_TOPIC[1], C.CONFIG_TOPIC[0], latched)
@@ -58,6 +58,7 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._epoch_ns = self.get_clock().now().nanoseconds
         self._msgs: dict = {}
+        self._string_msg = None  # string/joint_states, reused like the state messages
         self._faulted = ""
         self._rejected_seen = 0
         self.loop_window: dict = {}  # the loop statistics of the last second (also on /diagnostics)
@@ -98,6 +99,10 @@ class SimNode(Node):
         msgs = C.state_messages(frame.snapshot, frame.metrics, self.engine.config.well.name, stamp, self._msgs)
         for topic, msg in msgs.items():
             self._pubs[topic].publish(msg)
+        cfg, snap = self.engine.config, frame.snapshot
+        if snap.n_elements and C.string_due(snap.t_s, cfg.sim.output_rate_hz, cfg.string.output_rate_hz):
+            self._string_msg = C.string_joint_states(snap, stamp, self._string_msg)
+            self._pubs[C.STRING_TOPIC[0]].publish(self._string_msg)
         if frame.fault and frame.fault != self._faulted:
             self.get_logger().error(f"numerical fault: {frame.fault}")
         self._faulted = frame.fault

@@ -1,13 +1,14 @@
 """Shared helpers for the core tests (no ROS)."""
 from __future__ import annotations
 
-from drill_twin.core.params import Config
+from drill_twin.core.params import SEED_MODEL, Config
 from drill_twin.core.settings import replace_dotted
 
 
 def make_config(**dotted) -> Config:
-    """Config() with dotted-key overrides, e.g. make_config(**{"bit.wob_n": 3e4})."""
-    base = {"well.survey": "", "pipe.torque_loss_n_m": 0.0}
+    """Config() of the seed's lumped model (SEED_MODEL) with dotted-key overrides, e.g.
+    make_config(**{"bit.wob_n": 3e4}); pass {"string.model": "distributed"} for the distributed string."""
+    base = {"well.survey": "", "pipe.torque_loss_n_m": 0.0, **SEED_MODEL}
     base.update(dotted)
     return replace_dotted(Config(), base)
 

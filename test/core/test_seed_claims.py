@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from drill_twin.config_io import load_config
+from drill_twin.core.params import SEED_MODEL
 from drill_twin.offline import run_offline
 
 WELLS = {0: "vertical_5000", 25: "build_hold_25", 45: "build_hold_45", 65: "build_hold_65"}
@@ -21,7 +22,7 @@ DELTA = (0.2413 - 0.1778) / 2
 @functools.lru_cache(maxsize=None)
 def run(inc: int, rpm: float = 150.0, wob: float = 20e3):
     cfg = load_config(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
-                                 "drive.rotary_speed_rpm": rpm, "bit.wob_n": wob})
+                                 "drive.rotary_speed_rpm": rpm, "bit.wob_n": wob, **SEED_MODEL})
     res = run_offline(cfg, 120.0)
     assert not res.fault
     return res

@@ -45,6 +45,7 @@ def test_topic_contract():
         ("contact/wrench", "geometry_msgs/msg/WrenchStamped"),
         ("drive/joint_states", "sensor_msgs/msg/JointState"),
         ("vibration/state", "diagnostic_msgs/msg/DiagnosticArray"),
+        ("string/joint_states", "sensor_msgs/msg/JointState"),
         ("twin/config", "std_msgs/msg/String"),
     ]
     assert all(not t.startswith("/") for t, _ in C.TOPICS + C.COMMAND_TOPICS)

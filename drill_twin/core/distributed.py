@@ -1,0 +1,160 @@
+"""The distributed drill string: N torsional pipe elements between the top drive and the BHA (docs/MODEL.md 7).
+
+Element i (0 at the top, N-1 above the BHA) is the pipe between depths i*dl and (i+1)*dl, dl = L_p/N, with its
+polar inertia J_i = rho J_p dl at its centre, its own Couette damping c_i and its share T_i of the pipe-wall
+friction (the tool joints whose wall forces fall in it, coupling.element_friction). Springs join the centres:
+
+    spring 0:   top drive - element 0       k = G J_p / (dl/2)
+    spring i:   element i-1 - element i     k = G J_p / dl
+    spring N:   element N-1 - BHA           k = G J_p / (dl/2)
+
+so their compliances add up to L_p/(G J_p) (the whole pipe's, Eq. 7). Per element:
+
+    J_i w_i' = k_i (theta_{i-1} - theta_i) - k_{i+1} (theta_i - theta_{i+1}) - c_i w_i
+               - T_i mu^(w_i r_tj),   mu^ = stribeck(., rho_s, 1, v_st)
+
+with theta_{-1} = theta_td and theta_N = phi. The BHA (rotor.bha_rhs) takes the torque of spring N; the top drive
+(rotor.drive_rhs) the torque of spring 0, which is the surface torque.
+
+State layout: the 9 entries of rotor.STATE_NAMES, then theta_0..theta_{N-1} [rad], then w_0..w_{N-1} [rad/s].
+Parameter layout: the rotor.N_PARAM entries (P_NEL = N), then J (N), k (N+1), c (N), T (N) from P_EL.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import rotor as R
+from ._jit import njit
+from .contact import stribeck
+from .equivalent import couette_per_length
+from .params import Config
+
+P_EL = R.N_PARAM  # first element array in the packed parameter vector
+
+
+def state_size(n_elements: int) -> int:
+    """Length of the state vector with ``n_elements`` pipe elements (0 = lumped)."""
+    return R.N_STATE + 2 * n_elements
+
+
+def param_size(n_elements: int) -> int:
+    """Length of the packed parameter vector with ``n_elements`` pipe elements (0 = lumped)."""
+    return R.N_PARAM + (4 * n_elements + 1 if n_elements else 0)
+
+
+def offsets(n: int) -> tuple[int, int, int, int]:
+    """Start indices of J, k, c, T in the packed parameters for ``n`` elements."""
+    return P_EL, P_EL + n, P_EL + 2 * n + 1, P_EL + 3 * n + 1
+
+
+@dataclass(frozen=True, eq=False)
+class StringElements:
+    """The distributed string's constants (SI), element 0 at the top.
+
+    Attributes:
+        depth_m: (N,) measured depth of each element's centre [m]. length_m: dl [m].
+        inertia_kg_m2: (N,) polar inertia of each element's steel [kg m^2].
+        stiffness_n_m_rad: (N+1,) springs top drive-0, 0-1, ..., (N-1)-BHA [N m/rad].
+        damping_n_m_s_rad: (N,) Couette damping of each element [N m s/rad].
+    """
+
+    depth_m: np.ndarray
+    length_m: float
+    inertia_kg_m2: np.ndarray
+    stiffness_n_m_rad: np.ndarray
+    damping_n_m_s_rad: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.depth_m.shape[0])
+
+
+def string_elements(cfg: Config) -> StringElements:
+    """The elements of ``cfg.string.elements`` along ``cfg.pipe`` (MODEL.md 7.1-7.3)."""
+    p, n = cfg.pipe, int(cfg.string.elements)
+    dl = p.length_m / n
+    jp = math.pi / 32.0 * (p.od_m**4 - p.id_m**4)  # polar second moment of area [m^4]
+    gj = p.shear_modulus_pa * jp
+    k = np.full(n + 1, gj / dl)
+    k[0] = k[-1] = 2.0 * gj / dl
+    c = couette_per_length(cfg.well.mud_viscosity_pa_s, p.od_m / 2.0, cfg.well.hole_diameter_m / 2.0) * dl
+    return StringElements(depth_m=(np.arange(n) + 0.5) * dl, length_m=dl,
+                          inertia_kg_m2=np.full(n, p.density_kg_m3 * jp * dl), stiffness_n_m_rad=k,
+                          damping_n_m_s_rad=np.full(n, c))
+
+
+def pack(p_rotor: np.ndarray, el: StringElements, friction_n_m: np.ndarray) -> np.ndarray:
+    """The rotor's packed parameters extended by the elements' arrays (``friction_n_m`` (N,): T_i [N m])."""
+    n = el.n
+    p = np.zeros(param_size(n))
+    p[:R.N_PARAM] = p_rotor
+    p[R.P_NEL] = n
+    oj, ok, oc, _ = offsets(n)
+    p[oj:oj + n] = el.inertia_kg_m2
+    p[ok:ok + n + 1] = el.stiffness_n_m_rad
+    p[oc:oc + n] = el.damping_n_m_s_rad
+    set_friction(p, friction_n_m)
+    return p
+
+
+def set_friction(p: np.ndarray, friction_n_m: np.ndarray) -> None:
+    """Replace the elements' friction T_i [N m] in packed parameters ``p`` (and T_z = sum T_i) in place."""
+    n = int(p[R.P_NEL])
+    friction_n_m = np.asarray(friction_n_m, dtype=float)
+    if friction_n_m.shape != (n,):
+        raise ValueError(f"friction_n_m has shape {friction_n_m.shape}, expected ({n},)")
+    ot = offsets(n)[3]
+    p[ot:ot + n] = friction_n_m
+    p[R.P_TZ] = float(friction_n_m.sum())
+
+
+@njit
+def rhs(s, u, p, ds, o):
+    """d state/dt of either string model: lumped (P_NEL = 0, rotor.rhs) or distributed (module docstring)."""
+    n = int(p[R.P_NEL])
+    if n == 0:
+        R.rhs(s, u, p, ds, o)
+        return
+    oj, ok, oc, ot = P_EL, P_EL + n, P_EL + 2 * n + 1, P_EL + 3 * n + 1
+    th0, w0 = R.N_STATE, R.N_STATE + n
+    rtj, rho_s, vst = p[R.P_RTJ], p[R.P_TZR], p[R.P_VST]
+    t_bottom = p[ok + n] * (s[th0 + n - 1] - s[R.S_PHI])
+    R.bha_rhs(s, u, p, t_bottom, 0.0, ds, o)
+    t_top = p[ok] * (s[R.S_TD] - s[th0])
+    t_above = t_top
+    friction = 0.0
+    for i in range(n):
+        below = s[th0 + i + 1] if i < n - 1 else s[R.S_PHI]
+        t_below = p[ok + i + 1] * (s[th0 + i] - below)
+        w = s[w0 + i]
+        f = p[ot + i] * stribeck(w * rtj, rho_s, 1.0, vst)
+        friction += f
+        ds[th0 + i] = w
+        ds[w0 + i] = (t_above - t_below - p[oc + i] * w - f) / p[oj + i]
+        t_above = t_below
+    R.drive_rhs(s, u, p, t_top, ds, o)
+    o[R.O_TZ] = friction
+
+
+@njit
+def element_friction(s, p, out):
+    """Friction torque [N m] of each element at state ``s`` into ``out`` (N,): T_i mu^(w_i r_tj)."""
+    n = int(p[R.P_NEL])
+    ot, w0 = P_EL + 3 * n + 1, R.N_STATE + n
+    for i in range(n):
+        out[i] = p[ot + i] * stribeck(s[w0 + i] * p[R.P_RTJ], p[R.P_TZR], 1.0, p[R.P_VST])
+
+
+def spring_torques(s: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Torque [N m] in each of the N+1 springs (top drive - element 0 first, element N-1 - BHA last)."""
+    n = int(p[R.P_NEL])
+    ok = offsets(n)[1]
+    angles = np.concatenate(([s[R.S_TD]], s[R.N_STATE:R.N_STATE + n], [s[R.S_PHI]]))
+    return p[ok:ok + n + 1] * -np.diff(angles)
+
+
+__all__ = ["P_EL", "StringElements", "element_friction", "offsets", "pack", "param_size", "rhs", "set_friction",
+           "spring_torques", "state_size", "string_elements"]
