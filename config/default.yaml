@@ -27,7 +27,7 @@
       torque_drag_model: soft  # torque-drag model of the pipe's wall forces: soft | stiff (MODEL.md 4); one of 'soft', 'stiff'
     string:
       model: distributed  # distributed = N torsional elements carrying the pipe friction where the torque-drag puts it; lumped = the seed's 3-DOF model (MODEL.md 7); one of 'distributed', 'lumped'
-      elements: 50  # N: torsional pipe elements of the distributed string (MODEL.md 7.4); a finite value in [1, 500]
+      elements: 100  # N: torsional pipe elements of the distributed string (MODEL.md 7.4); a finite value in [1, 500]
       output_rate_hz: 10.0  # rate of string/joint_states; a finite value in (0, 1000] Hz
     well:
       name: build_hold_65  # well name (hardware_id of the diagnostics); a text value

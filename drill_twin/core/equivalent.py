@@ -124,15 +124,18 @@ def critical_wob_n(cfg: Config) -> float:
     return eq.kr0 / (eq.kr_wob + eq.kr_tq * peak_torque_per_n)
 
 
-# RK4's stability limit on the negative real axis is |lambda dt| < 2.785; we keep a margin.
+# RK4's stability limit on the negative real axis is |lambda dt| < 2.785 (2.83 on the imaginary axis). Oscillatory
+# terms keep a wide margin; the friction ramps, whose linearisation is a purely dissipative real eigenvalue, a
+# narrower one (MODEL.md 3.10).
 RK4_LIMIT = 2.0
+RK4_REAL_LIMIT = 2.5
 
 
-def _reject(cfg: Config, rate: float, what: str) -> None:
-    """Raise if ``rate`` [1/s] (a bound on |lambda| of a linearised term) breaks RK4's limit at ``sim.dt_s``."""
+def _reject(cfg: Config, rate: float, what: str, limit: float = RK4_LIMIT) -> None:
+    """Raise if ``rate`` [1/s] (a bound on |lambda| of a linearised term) breaks RK4's ``limit`` at ``sim.dt_s``."""
     dt = cfg.sim.dt_s
-    if rate * dt > RK4_LIMIT:
-        raise ParameterError("sim.dt_s", dt, f"<= {RK4_LIMIT / rate:.3g} s", f"{what} makes RK4 unstable")
+    if rate * dt > limit:
+        raise ParameterError("sim.dt_s", dt, f"<= {limit / rate:.3g} s", f"{what} makes RK4 unstable")
 
 
 def check_step_stability(cfg: Config, torque_loss_n_m: float | None = None, eq: Equivalent | None = None,
@@ -150,7 +153,7 @@ def check_step_stability(cfg: Config, torque_loss_n_m: float | None = None, eq: 
     # Friction ramp of Fig. 2(b) under the largest plausible normal force (the full lateral weight plus k_r*delta).
     fn = eq.weight_lat + eq.kr0 * eq.delta + 1.0
     _reject(cfg, c.mu_static * fn / c.critical_velocity_m_s / eq.m,
-            "the wall-friction ramp below contact.critical_velocity_m_s")
+            "the wall-friction ramp below contact.critical_velocity_m_s", RK4_REAL_LIMIT)
     if elements is None and cfg.string.model == "distributed":
         from .distributed import string_elements
 
@@ -158,7 +161,7 @@ def check_step_stability(cfg: Config, torque_loss_n_m: float | None = None, eq: 
     if elements is None:
         if torque_loss_n_m is not None and torque_loss_n_m > 0.0:
             slope = torque_loss_n_m * cfg.pipe.static_friction_ratio * eq.r_tj / c.critical_velocity_m_s
-            _reject(cfg, slope / eq.J, f"the pipe-friction ramp of T_z = {torque_loss_n_m:.0f} N m")
+            _reject(cfg, slope / eq.J, f"the pipe-friction ramp of T_z = {torque_loss_n_m:.0f} N m", RK4_REAL_LIMIT)
         k_top = eq.kt
     else:
         _check_elements(cfg, eq, elements, friction_n_m)
@@ -181,4 +184,4 @@ def _check_elements(cfg: Config, eq: Equivalent, el, friction_n_m: np.ndarray | 
         slope = friction_n_m * cfg.pipe.static_friction_ratio * eq.r_tj / cfg.contact.critical_velocity_m_s
         worst = int(np.argmax(slope / j))
         _reject(cfg, float(slope[worst] / j[worst]),
-                f"the pipe-friction ramp of element {worst} ({friction_n_m[worst]:.0f} N m)")
+                f"the pipe-friction ramp of element {worst} ({friction_n_m[worst]:.0f} N m)", RK4_REAL_LIMIT)

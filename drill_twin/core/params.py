@@ -69,7 +69,7 @@ class StringParams:
     model: str = setting("distributed", "", doc="distributed = N torsional elements carrying the pipe friction "
                          "where the torque-drag puts it; lumped = the seed's 3-DOF model (MODEL.md 7)",
                          choices=("distributed", "lumped"), live=False)
-    elements: int = setting(50, "-", 1, 500, "N: torsional pipe elements of the distributed string (MODEL.md 7.4)",
+    elements: int = setting(100, "-", 1, 500, "N: torsional pipe elements of the distributed string (MODEL.md 7.4)",
                             live=False)
     output_rate_hz: float = setting(10.0, "Hz", 0.0, 1000.0, "rate of string/joint_states", lo_open=True)
 
