@@ -7,25 +7,28 @@ quantities, T_z, initial state) and stepped by :func:`.integrate.advance_batch`,
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
+from . import distributed as D
+from . import rotor as R
 from . import vibration as V
 from ._jit import njit, prange
 from .errors import ParameterError
 from .integrate import STATUS_OK, advance_batch
 from .params import Config
 from .rotor import N_OUT
-from .simulator import Simulator
+from .simulator import Simulator, off_bottom_commands, procedure_end_s
 
 DEFAULT_CHUNK = 1024  # scenarios stepped together; bounds the memory
 
 
 @dataclass
 class BatchResult:
-    """Per scenario: metrics (N, vibration.N_OUT), final state (N, 9), status (N,) (0 = ok, 1 = numerical fault)."""
+    """Per scenario: metrics (N, vibration.N_OUT), final state (N, 9 + 2N_el), status (N,) (0 = ok, 1 = fault)."""
 
     metrics: np.ndarray
     states: np.ndarray
@@ -54,17 +57,56 @@ def _common(cfgs: Sequence[Config], name: str, get) -> object:
     return values.pop()
 
 
-def setup(cfgs: Sequence[Config]):
-    """Kernel arrays for the scenarios: (S (N, 9), U (N, 3), P (N, 29), PV, dt_s)."""
+def setup(cfgs: Sequence[Config], sims: list[Simulator] | None = None):
+    """Kernel arrays for the scenarios: (S (N, n_state), U (N, 3), P (N, n_param), PV, dt_s).
+
+    Every scenario has the same string layout (``string.model``, ``string.elements``) and step."""
     if not cfgs:
         raise ParameterError("scenarios", 0, "at least one scenario")
     dt = float(_common(cfgs, "sim.dt_s", lambda c: c.sim.dt_s))
     vib = _common(cfgs, "vibration", lambda c: c.vibration)
-    rows = [Simulator(c).kernel_arrays() for c in cfgs]
+    _common(cfgs, "string.model / string.elements",
+            lambda c: (c.string.model, c.string.elements if c.string.model == "distributed" else 0))
+    rows = [s.kernel_arrays() for s in (sims if sims is not None else [Simulator(c) for c in cfgs])]
     S = np.array([r[0] for r in rows])
     U = np.array([r[1] for r in rows])
     P = np.array([r[2] for r in rows])
     return S, U, P, V.pack_vibration(vib), dt
+
+
+class _OffBottom:
+    """The off_bottom start of every row, as :class:`Simulator` runs it: the same setpoint ticks and the same
+    pipe-load updates per 100 N of WOB, vectorised over the rows (MODEL.md 3.9)."""
+
+    def __init__(self, cfgs: Sequence[Config], sims: list[Simulator], dt: float) -> None:
+        self.sim_params = _common(cfgs, "sim (off_bottom start)", lambda c: c.sim)
+        self.tick = sims[0]._tick_steps()
+        self.end = int(math.ceil(procedure_end_s(self.sim_params) / dt - 1e-9))
+        self.targets = np.array([s.targets for s in sims])
+        self.sims, self.dt = sims, dt
+        self.keys = [round(float(w), -2) for w in self.targets[:, R.U_WOB] * 0.0]
+
+    def stops(self) -> set[int]:
+        return set(range(self.tick, self.end + self.tick, self.tick))
+
+    def apply(self, done: int, U: np.ndarray, P: np.ndarray) -> None:
+        """Set the rows' inputs for the tick starting at step ``done`` (the targets once the start is over)."""
+        if done >= self.end:
+            speed, wob = self.targets[:, R.U_SPEED], self.targets[:, R.U_WOB]
+        else:
+            t_end = (done // self.tick + 1) * self.tick * self.dt
+            speed, wob = off_bottom_commands(t_end, self.targets[:, R.U_SPEED], self.targets[:, R.U_WOB],
+                                             self.sim_params)
+        U[:, R.U_SPEED], U[:, R.U_WOB] = speed, wob
+        for i, w in enumerate(wob):
+            key = round(float(w), -2)
+            if key != self.keys[i]:
+                self.keys[i] = key
+                tz, friction = self.sims[i].pipe_loads(key)
+                if friction is None:
+                    P[i, R.P_TZ] = tz
+                else:
+                    D.set_friction(P[i], friction)
 
 
 def run_batch(cfgs: Sequence[Config], duration_s: float, settle_s: float = 0.0, steps_per_call: int = 2000,
@@ -74,22 +116,30 @@ def run_batch(cfgs: Sequence[Config], duration_s: float, settle_s: float = 0.0, 
     ``progress(n)`` is told the scenario-steps done since its last call. Memory: O(len(cfgs)) for this call;
     :func:`run_chunked` bounds it for large grids.
     """
-    S, U, P, PV, dt = setup(cfgs)
+    sims = [Simulator(c) for c in cfgs]
+    S, U, P, PV, dt = setup(cfgs, sims)
     n = S.shape[0]
     n_total = int(round(duration_s / dt))
     n_settle = int(round(settle_s / dt))
     if not 0 <= n_settle < n_total:
         raise ParameterError("settle_s", settle_s, f"in [0, duration_s = {duration_s:g}) s")
+    start = _OffBottom(cfgs, sims, dt) if _common(cfgs, "sim.initial_state",
+                                                  lambda c: c.sim.initial_state) == "off_bottom" else None
     VS, VB = V.new_vibration_state(cfgs[0].vibration, n)
     O = np.zeros((n, N_OUT))
     status = np.zeros(n, dtype=np.int64)
     step_status = np.zeros(n, dtype=np.int64)
     done = 0
-    for stop in sorted({n_settle, n_total} | set(range(steps_per_call, n_total, steps_per_call))):
+    stops = {n_settle, n_total} | set(range(steps_per_call, n_total, steps_per_call))
+    if start is not None:
+        stops |= {k for k in start.stops() if k < n_total}
+    for stop in sorted(stops):
         if stop <= done:
             continue
         if done == n_settle and n_settle > 0:
             _reset_rows(VS, VB, PV)
+        if start is not None and done <= start.end:
+            start.apply(done, U, P)
         k = stop - done
         advance_batch(S, U, P, dt, k, O, done, VS, VB, PV, step_status)
         status |= step_status  # a faulted row keeps its last finite state and reports the fault

@@ -153,6 +153,10 @@ class Simulator:
             return cfg.pipe.torque_loss_n_m, None
         return torque_loss_from_well(cfg, round(wob_n, -2)), None
 
+    def pipe_loads(self, wob_n: float) -> tuple[float, np.ndarray | None]:
+        """(T_z [N m], T_i (N,) or None for the lumped model) of this configuration at WOB ``wob_n`` [N]."""
+        return self._loads(self._cfg, wob_n)
+
     def _apply_wob_loads(self, wob_n: float) -> None:
         tz, friction = self._loads(self._cfg, wob_n)
         check_step_stability(self._cfg, tz, self._eq, self._el, friction)
