@@ -1,9 +1,13 @@
 """Regenerate the analogues of the seed's Figs 5-9 and the regime table for docs/RESULTS.md.
 
-    python scripts/reproduce_seed.py [--out docs/figures] [--duration 120]
+    python scripts/reproduce_seed.py [--out docs/figures] [--duration 120] [--model distributed|lumped]
+                                     [--start rest|off_bottom|steady]
 
-Every run starts from rest (``sim.initial_state=rest``), as the seed's do, on the shipped build-and-hold well of
-its inclination, with Table 1's values; the classifier's window is the last 20 s. Prints markdown tables.
+Every run starts from rest (``sim.initial_state=rest``, as the seed's do, unless --start says otherwise) on the
+shipped build-and-hold well of its inclination, with Table 1's values; the classifier's window is the last 20 s.
+``--model lumped`` runs the seed's own 3-DOF model (``params.SEED_MODEL``); the default is the twin's distributed
+string. Figures get the model and start in their names (the lumped/rest ones keep their historic names).
+Prints markdown tables.
 """
 from __future__ import annotations
 
@@ -11,14 +15,18 @@ import argparse
 from pathlib import Path
 
 from drill_twin.config_io import load_config
+from drill_twin.core.params import SEED_MODEL
 from drill_twin.offline import run_offline
 from drill_twin.plots import bit_speed_comparison, simulation_figures
 
 WELLS = {0: "vertical_5000", 25: "build_hold_25", 45: "build_hold_45", 65: "build_hold_65"}
 
 
+MODEL: dict = {}
+
+
 def run(inc: int, duration: float, **overrides):
-    ov = {"well.survey": WELLS[inc], "well.name": WELLS[inc], "well.inclination_deg": float(inc)}
+    ov = {"well.survey": WELLS[inc], "well.name": WELLS[inc], "well.inclination_deg": float(inc), **MODEL}
     ov.update(overrides)
     cfg = load_config(overrides=ov)
     return run_offline(cfg, duration)
@@ -41,13 +49,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", type=Path, default=Path("docs/figures"))
     ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--model", choices=("distributed", "lumped"), default="distributed")
+    ap.add_argument("--start", choices=("rest", "off_bottom", "steady"), default="rest")
     args = ap.parse_args()
+    MODEL.update(SEED_MODEL if args.model == "lumped" else {})
+    MODEL["sim.initial_state"] = args.start
+    suffix = "" if (args.model, args.start) == ("lumped", "rest") else f"_{args.model}_{args.start}"
     delta = (0.2413 - 0.1778) / 2
     print("### Inclination (Figs 5-7), 150 rpm, 20 kN\n")
     print(HEADER)
     for inc in WELLS:
         res = run(inc, args.duration)
-        simulation_figures(res, args.out, tag=f"fig5-7_inc{inc}")
+        simulation_figures(res, args.out, tag=f"fig5-7_inc{inc}{suffix}")
         print(row(f"{inc}°", res, delta))
     for inc in (25, 65):
         print(f"\n### Rotary speed (Fig. 8), {inc}°, 20 kN\n")
@@ -56,7 +69,7 @@ def main() -> None:
         for w in (5.23, 10.47, 15.7):
             runs[f"{w} rad/s"] = res = run(inc, args.duration, **{"drive.rotary_speed_rpm": w * 30 / 3.141592653589793})
             print(row(f"{w} rad/s", res, delta))
-        bit_speed_comparison(runs, args.out / f"fig8_inc{inc}.png", f"bit speed, {inc} deg, 20 kN WOB")
+        bit_speed_comparison(runs, args.out / f"fig8_inc{inc}{suffix}.png", f"bit speed, {inc} deg, 20 kN WOB")
     for inc in (0, 65):
         print(f"\n### WOB (Fig. 9), {inc}°, 10.47 rad/s\n")
         print(HEADER)
@@ -65,7 +78,7 @@ def main() -> None:
             runs[f"{wob / 1e3:.0f} kN"] = res = run(inc, args.duration, **{"drive.rotary_speed_rpm": 100.0,
                                                                               "bit.wob_n": wob})
             print(row(f"{wob / 1e3:.0f} kN", res, delta))
-        bit_speed_comparison(runs, args.out / f"fig9_inc{inc}.png", f"bit speed, {inc} deg, 10.47 rad/s")
+        bit_speed_comparison(runs, args.out / f"fig9_inc{inc}{suffix}.png", f"bit speed, {inc} deg, 10.47 rad/s")
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ class ContractLogWriter:
         yaml_text = dump_yaml(cfg)
         self._w.add_drill_twin_metadata(yaml_text)
         self._string = cfg.string.model == "distributed"
+        self._string_msg = None
         for topic, msg_type in C.STATE_TOPICS + ((C.STRING_TOPIC,) if self._string else ()):
             self._w.add_channel(topic_path(topic, namespace), C.type_name(msg_type), reliable_qos_yaml(10))
         cfg_topic = topic_path(C.CONFIG_TOPIC[0], namespace)
@@ -59,9 +60,8 @@ class ContractLogWriter:
         stamp = C.stamp_from_ns(t_ns)
         msgs = C.state_messages(snap, metrics, self._cfg.well.name, stamp, self._msgs, snap.fault)
         if self._string and C.string_due(snap.t_s, self._cfg.sim.output_rate_hz, self._cfg.string.output_rate_hz):
-            msgs = dict(msgs)
-            msgs[C.STRING_TOPIC[0]] = C.string_joint_states(snap, stamp, self._msgs.get(C.STRING_TOPIC[0]))
-            self._msgs[C.STRING_TOPIC[0]] = msgs[C.STRING_TOPIC[0]]
+            self._string_msg = C.string_joint_states(snap, stamp, self._string_msg)
+            msgs = {**msgs, C.STRING_TOPIC[0]: self._string_msg}
         for topic, msg in msgs.items():
             self._w.write_message(topic_path(topic, self._ns), msg, t_ns)
             self.count += 1

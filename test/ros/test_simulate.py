@@ -18,7 +18,7 @@ from drill_twin.resimulate import resimulate  # noqa: E402
 
 SETS = ["--set", "well.survey=", "--set", "pipe.torque_loss_n_m=12000", "--set", "drive.rotary_speed_rpm=90"]
 CONTRACT = {"/bha/lateral_position", "/bha/velocity", "/bit/angular_velocity", "/contact/wrench",
-            "/drive/joint_states", "/vibration/state", "/twin/config"}
+            "/drive/joint_states", "/vibration/state", "/string/joint_states", "/twin/config"}
 
 
 @pytest.fixture(scope="module")
@@ -72,11 +72,28 @@ def test_rosbags_and_mcap_read_identical_counts_and_values(log):
     assert stamps[0] == 10_000_000 and all(b - a == 10_000_000 for a, b in zip(stamps, stamps[1:]))
 
 
+def test_string_profile_at_its_own_rate(log):
+    with AnyReader([log]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/string/joint_states"]
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
+    assert len(msgs) == 30  # 10 Hz over 3 s (every 10th state sample)
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs]
+    assert all(b - a == 100_000_000 for a, b in zip(stamps, stamps[1:]))
+    first = msgs[0]
+    assert list(first.name[:2]) == ["pipe_000", "pipe_001"] and len(first.name) == 100
+    assert len(first.position) == len(first.velocity) == len(first.effort) == 100
+    # 0.1 s after the start from rest the speed wave has only reached the upper ~300 m (c = 3176 m/s)
+    assert first.velocity[0] > 0.5 and abs(first.velocity[-1]) < 0.01 * first.velocity[0]
+    # the fixed T_z (12 kN*m, no survey) is spread evenly: every element's friction is at most 12000/100 * 0.35/0.3
+    assert max(abs(e) for m in msgs for e in m.effort) <= 120.0 * 0.35 / 0.3 + 1e-9
+
+
 def test_metadata_record_and_zero_deviation_resimulation(log):
     meta = read_drill_twin_metadata(log)
     assert "pipe:" in meta["config_yaml"] and meta["drill_twin_version"]
     dev = resimulate(log)
     assert dev.n_samples == 300 and dev.max_relative == 0.0
+    assert dev.scale["string_speed_rad_s"] > 1.0  # the element speeds were compared too
     assert main(["resimulate", str(log), "--tolerance", "0"]) == 0
 
 
