@@ -1,15 +1,22 @@
 #!/usr/bin/env bash
 # Regenerate the Fig. 10 maps of docs/RESULTS.md with the CLI (65 deg, k_p 4e6; mu_p 0.35, WOB 35 kN unless swept).
-# Usage: bash scripts/fig10_maps.sh [rest|steady]
+# Usage: bash scripts/fig10_maps.sh [rest|steady|off_bottom] [distributed|lumped]
+# The lumped (seed's) maps keep their historic names fig10X_<start>; the distributed ones are fig10X_distributed_<start>.
 set -euo pipefail
 init=${1:-rest}
+model=${2:-distributed}
 dt=${DRILL_TWIN:-.venv/bin/drill-twin}
 common=(--set well.survey=auto --set well.inclination_deg=65 --set contact.stiffness_n_m=4e6
         --set pipe.friction_coeff=0.35 --set bit.wob_n=35000 --set sim.initial_state="$init"
         --duration 60 --settle 20 --no-progress)
+if [ "$model" = lumped ]; then
+  common+=(--set string.model=lumped --set bha.lateral_load=paper); name=$init
+else
+  common+=(--set string.model=distributed); name=distributed_$init
+fi
 mkdir -p docs/maps docs/figures
-run() { local tag=$1; shift; echo "== fig10$tag ($init)"; "$dt" sweep "${common[@]}" "$@" \
-          --out "docs/maps/fig10${tag}_${init}.csv" --plot "docs/figures/fig10${tag}_${init}.png"; }
+run() { local tag=$1; shift; echo "== fig10$tag ($model, $init)"; "$dt" sweep "${common[@]}" "$@" \
+          --out "docs/maps/fig10${tag}_${name}.csv" --plot "docs/figures/fig10${tag}_${name}.png"; }
 run a --x rotary_speed_rpm=20:200:10 --y pipe.length_m=2000:6000:500
 run b --x rotary_speed_rpm=20:200:10 --y pipe.friction_coeff=0.15:0.5:0.05
 run c --x rotary_speed_rpm=20:200:10 --y bit.b0_m=0.005:0.04:0.005
