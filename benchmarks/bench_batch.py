@@ -1,6 +1,7 @@
 """Batch-engine throughput (scenario-steps/s) against the single-scenario core, measured in the same run.
 
-Also times a 40 x 40 map of 60-s scenarios at the shipped step (the sweep target: <= 60 s wall) unless
+Also times a 40 x 40 map of 60-s scenarios of the shipped default (distributed string: target <= 240 s wall on
+2 cores; lumped: <= 60 s) unless
 --no-map, and prints the peak memory of a 100 x 100 grid's bookkeeping (--grid100).
 Usage: python benchmarks/bench_batch.py [--scenarios N] [--seconds S] [--no-map]
 """
@@ -57,10 +58,14 @@ def main() -> None:
     if not args.no_map:
         from drill_twin.sweep import Axis, run_sweep
 
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = run_sweep(base, Axis.parse("drive.rotary_speed_rpm=20:200:4.6"), Axis.parse("bit.wob_n=5000:200000:5000"),
                         duration_s=60.0, settle_s=20.0)
-        print(f"40 x 40 map of 60-s scenarios ({res.n_cells} cells): {time.perf_counter() - t0:.1f} s wall")
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        print(f"40 x 40 map of 60-s scenarios ({res.n_cells} cells, {base.string.model}"
+              f"{f', N = {base.string.elements}' if base.string.model == 'distributed' else ''}): {wall:.1f} s wall, "
+              f"{cpu:.1f} s CPU on {numba.get_num_threads()} threads (CPU/wall {cpu / wall:.2f}: below the thread "
+              "count when the machine is shared)")
     print(f"peak RSS so far: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     if args.grid100:
         from drill_twin.sweep import Axis, run_sweep

@@ -41,12 +41,12 @@ def listener(domain_id: int, namespace: str) -> None:
     import rclpy
     from rclpy.qos import QoSProfile
 
-    from drill_twin.ros.conversions import STATE_TOPICS
+    from drill_twin.ros.conversions import STATE_TOPICS, STRING_TOPIC
 
     rclpy.init(domain_id=domain_id)
     node = rclpy.create_node("bench_listener")
     subs = {t: node.create_subscription(m, f"{namespace}/{t}", lambda _m: None, QoSProfile(depth=2000), raw=True)
-            for t, m in STATE_TOPICS}
+            for t, m in STATE_TOPICS + (STRING_TOPIC,)}
     counts = {t: 0 for t in subs}
     next_report = prev = time.monotonic()
     gap = 0.0  # the longest pause of this 2-ms loop in the report interval: host stalls, seen from outside
@@ -228,7 +228,10 @@ def probe_rtf(twin, rtf: float, seconds: float, child: Child) -> dict:
     c1 = child.report()
     achieved = sim / wall
     expected = (rtf or achieved) * (c1["t"] - c0["t"]) / twin.engine.slot_s()
-    received = min((c1["counts"][t] - c0["counts"][t]) / expected for t in c1["counts"])
+    cfg = twin.engine.config
+    share = {t: (cfg.string.output_rate_hz / cfg.sim.output_rate_hz if t == "string/joint_states" else 1.0)
+             for t in c1["counts"]}  # string/joint_states goes with every k-th sample
+    received = min((c1["counts"][t] - c0["counts"][t]) / (expected * share[t]) for t in c1["counts"])
     skipped_n = st.skipped_slots - s0
     skipped = skipped_n / max(ticks + skipped_n, 1)  # fraction of the publish slots that were merged
     ok = achieved >= 0.98 * (rtf or achieved) and skipped <= 0.005 and received >= 0.98
