@@ -228,3 +228,20 @@ def test_default_element_count_is_converged(inc, rpm):
     assert t1 == pytest.approx(t2, rel=0.01)
     # and the distributed string drills these cases without sticking (the lumped model sticks 45 % / 25 %)
     assert v1["stuck_fraction"] == 0.0
+
+
+@pytest.mark.parametrize("mode", ["pi", "torque"])
+def test_drive_modes_act_on_the_top_element(mode):
+    cfg = load_config(overrides={"drive.mode": mode, "sim.initial_state": "steady"})
+    sim = Simulator(cfg)
+    if mode == "torque":  # hold the steady surface torque: the string keeps turning at the set speed
+        sim.set_commands(top_drive_torque_n_m=sim.snapshot()["surface_torque_n_m"])
+    omega = sim.targets[R.U_SPEED]
+    for _ in range(100):  # 10 s
+        assert sim.step(100).ok
+        snap = sim.snapshot()
+        assert abs(snap["motor_torque_n_m"]) <= cfg.drive.torque_limit_n_m + 1e-6
+    assert snap["w_td_rad_s"] == pytest.approx(omega, rel=0.01)
+    assert snap.element_speeds_rad_s[0] == pytest.approx(omega, rel=0.01)
+    spring0 = D.spring_torques(snap.state, sim.kernel_arrays()[2])[0]
+    assert snap["surface_torque_n_m"] == pytest.approx(spring0, rel=1e-12)  # the top spring loads the drive
