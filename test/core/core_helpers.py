@@ -23,3 +23,17 @@ def conservative(**dotted) -> Config:
     return make_config(**base)
 
 
+
+
+def energy_drift(sim, energy, checks: int, steps_per_check: int) -> tuple[int, float]:
+    """Step ``sim`` ``checks`` times by ``steps_per_check``; return (wall impacts seen, largest |E - E0| / |E0|)
+    of ``energy(sim)``."""
+    e0 = energy(sim)
+    impacts, was_in, worst = 0, False, 0.0
+    for _ in range(checks):
+        assert sim.step(steps_per_check).ok
+        inside = sim.snapshot()["in_contact"] > 0
+        impacts += inside and not was_in
+        was_in = inside
+        worst = max(worst, abs(energy(sim) - e0) / abs(e0))
+    return impacts, worst

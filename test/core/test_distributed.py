@@ -19,7 +19,7 @@ from drill_twin.core.simulator import Simulator, off_bottom_commands, procedure_
 from drill_twin.core.torque_drag import torque_drag
 from drill_twin.offline import run_offline
 
-from core_helpers import conservative, make_config
+from core_helpers import conservative, energy_drift, make_config
 
 DIST = {"string.model": "distributed", "bha.lateral_load": "buoyed_modal"}
 WELLS = {25: "build_hold_25", 65: "build_hold_65"}
@@ -51,14 +51,7 @@ def test_energy_of_string_and_bha_conserved_with_wall_impacts():
     s[R.S_VX], s[R.S_VY], s[R.S_W] = 0.25, 0.15, 6.0
     s[R.N_STATE:R.N_STATE + 40] = np.linspace(2.0, 0.1, 40)  # a twisted string, released
     sim.set_state(s)
-    e0 = energy(sim)
-    impacts, was_in, worst = 0, False, 0.0
-    for _ in range(2000):  # 10 s, checked every 5 ms
-        assert sim.step(50).ok
-        inside = sim.snapshot()["in_contact"] > 0
-        impacts += inside and not was_in
-        was_in = inside
-        worst = max(worst, abs(energy(sim) - e0) / abs(e0))
+    impacts, worst = energy_drift(sim, energy, 2000, 50)  # 10 s, checked every 5 ms
     assert impacts >= 5, "the case must include wall impacts"
     assert worst <= 1e-6
 

@@ -11,7 +11,7 @@ from drill_twin.core import rotor as R
 from drill_twin.core.params import G_ACC
 from drill_twin.core.simulator import Simulator, static_lateral_position
 
-from core_helpers import conservative, make_config
+from core_helpers import conservative, energy_drift, make_config
 
 
 def energy(sim: Simulator) -> float:
@@ -33,15 +33,7 @@ def test_energy_conserved_with_wall_impacts():
     cfg = conservative(**{"well.inclination_deg": 25.0, "sim.dt_s": 1e-4, "bha.eccentricity_m": 0.01})
     sim = Simulator(cfg)
     sim.set_state([0.0, 0.0, 0.0, 0.25, 0.15, 6.0, 0.5, 0.0, 0.0])
-    e0 = energy(sim)
-    impacts, was_in = 0, False
-    worst = 0.0
-    for _ in range(10000):  # 10 s, checked every 1 ms
-        assert sim.step(10).ok
-        inside = sim.snapshot()["in_contact"] > 0
-        impacts += inside and not was_in
-        was_in = inside
-        worst = max(worst, abs(energy(sim) - e0) / abs(e0))
+    impacts, worst = energy_drift(sim, energy, 10000, 10)  # 10 s, checked every 1 ms
     assert impacts >= 5, "the case must include wall impacts"
     assert worst <= 1e-6
 
