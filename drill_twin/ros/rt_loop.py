@@ -282,7 +282,7 @@ class TwinEngine:
 
     def _set_targets(self, new: Mapping[int, float]) -> None:
         """Validate through Simulator.set_commands; with a slew limit, restore the applied value for ramping."""
-        applied = self.sim.commands
+        applied = self.sim.targets  # the slewed setpoints fed to the core (its off_bottom start may lag them)
         self.sim.set_commands(*(new.get(i) for i in range(R.N_INPUT)))
         for i, v in new.items():
             self._target[i] = float(v)
@@ -342,7 +342,7 @@ class TwinEngine:
             self._target[R.U_WOB] = 0.0
             self._notify("warn", f"no setpoint for {timeout:g} s: taking WOB off to 0 N (rotary speed held at "
                          f"{self._target[R.U_SPEED]:.3f} rad/s); send cmd/wob to resume")
-        applied = self.sim.commands
+        applied = self.sim.targets
         if (applied == self._target).all():  # the usual case: nothing to ramp
             return
         rates = self._slew_rates()

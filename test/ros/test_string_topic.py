@@ -44,3 +44,20 @@ def test_string_profile_is_published_at_its_own_rate(ros):
         assert max(abs(e) for e in m.effort) <= 5000.0 / 40 * 0.35 / 0.30 + 1e-9
     finally:
         ros.remove(twin)
+
+
+def test_engine_slew_limits_compose_with_the_off_bottom_start():
+    from drill_twin.core import rotor as R
+    from drill_twin.ros.rt_loop import TwinEngine
+
+    cfg = twin_config(**{"sim.initial_state": "off_bottom", "sim.spinup_s": 1.0, "sim.off_bottom_s": 0.5,
+                         "sim.wob_ramp_s": 1.0, "drive.wob_slew_n_s": 20000.0, "bit.wob_n": 10000.0})
+    e = TwinEngine(cfg)
+    e.command(wob_n=30000.0)  # slewed at 20 kN/s from 10 kN, while the start ramps the applied WOB from 0
+    seen = []
+    for _ in range(400):  # 4 s of 10-ms slots
+        e.advance(1)
+        seen.append(e.applied[R.U_WOB])
+    assert max(seen[:150]) == 0.0  # off bottom for the first 1.5 s
+    assert all(b >= a for a, b in zip(seen, seen[1:]))  # the WOB only rises
+    assert seen[-1] == 30000.0 and e.targets[R.U_WOB] == 30000.0
