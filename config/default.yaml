@@ -64,7 +64,7 @@
       dt_s: 0.001  # fixed RK4 step; a finite value in [1e-06, 0.01] s
       duration_s: 60.0  # offline run length; a finite value in (0, 1e+06] s
       output_rate_hz: 100.0  # state output rate; a finite value in (0, 10000] Hz
-      initial_state: rest  # rest | steady | off_bottom (MODEL.md 3.9); one of 'rest', 'steady', 'off_bottom'
+      initial_state: off_bottom  # off_bottom (the rig's start) | rest (the seed's) | steady (MODEL.md 3.9); one of 'off_bottom', 'rest', 'steady'
       spinup_s: 10.0  # off_bottom: ramp of the rotary speed from 0 to the setpoint with WOB 0; a finite value in [0, 600] s
       off_bottom_s: 5.0  # off_bottom: rotation at the setpoint off bottom before the WOB is applied; a finite value in [0, 600] s
       wob_ramp_s: 10.0  # off_bottom: ramp of the WOB from 0 to the setpoint; a finite value in [0, 600] s

@@ -11,7 +11,7 @@ from drill_twin.core.params import Config
 from drill_twin.core.settings import replace_dotted
 from drill_twin.sweep import UNFINISHED, Axis, SweepResult, recommended_window, run_sweep
 
-BASE = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 4000.0})
+BASE = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 4000.0, "sim.initial_state": "rest"})
 
 
 def test_axis_parsing_and_bare_keys():

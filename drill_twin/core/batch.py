@@ -84,6 +84,7 @@ class _OffBottom:
         self.end = int(math.ceil(procedure_end_s(self.sim_params) / dt - 1e-9))
         self.targets = np.array([s.targets for s in sims])
         self.sims, self.dt = sims, dt
+        self.drilling = False
         self.keys = [round(float(w), -2) for w in self.targets[:, R.U_WOB] * 0.0]
 
     def stops(self) -> set[int]:
@@ -93,6 +94,7 @@ class _OffBottom:
         """Set the rows' inputs for the tick starting at step ``done`` (the targets once the start is over)."""
         if done >= self.end:
             speed, wob = self.targets[:, R.U_SPEED], self.targets[:, R.U_WOB]
+            self.drilling = True
         else:
             t_end = (done // self.tick + 1) * self.tick * self.dt
             speed, wob = off_bottom_commands(t_end, self.targets[:, R.U_SPEED], self.targets[:, R.U_WOB],
@@ -138,8 +140,10 @@ def run_batch(cfgs: Sequence[Config], duration_s: float, settle_s: float = 0.0, 
             continue
         if done == n_settle and n_settle > 0:
             _reset_rows(VS, VB, PV)
-        if start is not None and done <= start.end:
+        if start is not None and not start.drilling:
             start.apply(done, U, P)
+            if start.drilling:  # as the Simulator: the estimators see drilling only
+                _reset_rows(VS, VB, PV)
         k = stop - done
         advance_batch(S, U, P, dt, k, O, done, VS, VB, PV, step_status)
         status |= step_status  # a faulted row keeps its last finite state and reports the fault

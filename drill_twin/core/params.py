@@ -138,8 +138,8 @@ class SimParams:
     dt_s: float = setting(1e-3, "s", 1e-6, 1e-2, "fixed RK4 step", live=False)
     duration_s: float = setting(60.0, "s", 0.0, 1e6, "offline run length", lo_open=True)
     output_rate_hz: float = setting(100.0, "Hz", 0.0, 10000.0, "state output rate", lo_open=True)
-    initial_state: str = setting("rest", "", doc="rest | steady | off_bottom (MODEL.md 3.9)",
-                                 choices=("rest", "steady", "off_bottom"))
+    initial_state: str = setting("off_bottom", "", doc="off_bottom (the rig's start) | rest (the seed's) | steady "
+                                 "(MODEL.md 3.9)", choices=("off_bottom", "rest", "steady"))
     spinup_s: float = setting(10.0, "s", 0.0, 600.0, "off_bottom: ramp of the rotary speed from 0 to the setpoint "
                               "with WOB 0")
     off_bottom_s: float = setting(5.0, "s", 0.0, 600.0, "off_bottom: rotation at the setpoint off bottom before "

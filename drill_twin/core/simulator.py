@@ -218,6 +218,11 @@ class Simulator:
     def _in_procedure(self) -> bool:
         return self._procedure and self.t_s < procedure_end_s(self._cfg.sim)
 
+    @property
+    def starting(self) -> bool:
+        """True during the off_bottom start (before drilling: the vibration estimators are not fed)."""
+        return self._in_procedure()
+
     def _procedure_commands(self, target: np.ndarray) -> np.ndarray:
         """The off_bottom start's inputs for the tick that begins now (evaluated at the tick's end)."""
         tick = self._tick_steps()
@@ -284,14 +289,16 @@ class Simulator:
         n, done = int(n), 0
         while done < n:
             k = n - done
-            if self._in_procedure():  # the start's setpoints change at tick boundaries, between kernel calls
+            starting = self._in_procedure()
+            if starting:  # the start's setpoints change at tick boundaries, between kernel calls
                 tick = self._tick_steps()
                 k = min(k, tick - self._steps % tick)
                 self._apply(self._procedure_commands(self._target))
-            elif self._procedure:
+            elif self._procedure:  # drilling begins: the vibration verdicts cover drilling only
                 self._procedure = False
                 self._apply(self._target.copy())
-            status, k_done = self._advance(k)
+                self._monitor.reset()
+            status, k_done = self._advance(k, monitor=not starting)
             done += k_done
             if status != STATUS_OK:
                 self._fault = (f"non-finite state at t = {self.t_s:.6f} s; state held at the last finite value, "
@@ -300,10 +307,10 @@ class Simulator:
                 return StepResult(False, done, self._fault)
         return StepResult(True, done)
 
-    def _advance(self, k: int) -> tuple[int, int]:
+    def _advance(self, k: int, monitor: bool = True) -> tuple[int, int]:
         vstate, vblocks, pv = self._monitor.arrays
         status, done = advance(self._s, self._cmd, self._p, self._cfg.sim.dt_s, k, self._o, self._steps,
-                               vstate, vblocks, pv, True)
+                               vstate, vblocks, pv, monitor)
         self._steps += int(done)
         return status, int(done)
 

@@ -6,9 +6,9 @@ from drill_twin.core.settings import replace_dotted
 
 
 def make_config(**dotted) -> Config:
-    """Config() of the seed's lumped model (SEED_MODEL) with dotted-key overrides, e.g.
+    """Config() of the seed's lumped model (SEED_MODEL), from rest, with dotted-key overrides, e.g.
     make_config(**{"bit.wob_n": 3e4}); pass {"string.model": "distributed"} for the distributed string."""
-    base = {"well.survey": "", "pipe.torque_loss_n_m": 0.0, **SEED_MODEL}
+    base = {"well.survey": "", "pipe.torque_loss_n_m": 0.0, "sim.initial_state": "rest", **SEED_MODEL}
     base.update(dotted)
     return replace_dotted(Config(), base)
 

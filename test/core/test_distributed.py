@@ -149,7 +149,7 @@ def test_element_friction_sums_to_the_torque_drag_loss(model):
 
 
 def test_wob_change_recomputes_the_element_loads():
-    sim = Simulator(load_config())
+    sim = Simulator(load_config(overrides={"sim.initial_state": "rest"}))
     before = sim.snapshot().torque_loss_n_m
     sim.set_commands(wob_n=60e3)
     p = sim.kernel_arrays()[2]
@@ -205,7 +205,7 @@ def test_lumped_model_is_the_seed_model_unchanged():
 
 def _metrics(inc: int, rpm: float, n: int):
     cfg = load_config(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
-                                 "drive.rotary_speed_rpm": rpm, "string.elements": n})
+                                 "drive.rotary_speed_rpm": rpm, "string.elements": n, "sim.initial_state": "rest"})
     res = run_offline(cfg, 60.0)
     assert not res.fault
     last = res.t > 40.0

@@ -22,7 +22,8 @@ DELTA = (0.2413 - 0.1778) / 2
 @functools.lru_cache(maxsize=None)
 def run(inc: int, rpm: float = 150.0, wob: float = 20e3):
     cfg = load_config(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
-                                 "drive.rotary_speed_rpm": rpm, "bit.wob_n": wob, **SEED_MODEL})
+                                 "drive.rotary_speed_rpm": rpm, "bit.wob_n": wob, "sim.initial_state": "rest",
+                                 **SEED_MODEL})
     res = run_offline(cfg, 120.0)
     assert not res.fault
     return res

@@ -22,8 +22,9 @@ from drill_twin.core.settings import replace_dotted
 
 
 def twin_config(**dotted: Any) -> Config:
-    """Config() on a straight hole with a fixed T_z (no torque-drag needed), plus dotted overrides."""
-    base = {"well.survey": "", "pipe.torque_loss_n_m": 5000.0}
+    """Config() on a straight hole with a fixed T_z (no torque-drag needed), started from rest (setpoints apply at
+    once), plus dotted overrides."""
+    base = {"well.survey": "", "pipe.torque_loss_n_m": 5000.0, "sim.initial_state": "rest"}
     base.update(dotted)
     return replace_dotted(Config(), base)
 

@@ -65,7 +65,7 @@ def log_path(ros, tmp_path_factory) -> Path:
             pubs[topic].publish(contract_message(PointStamped if topic == TOPIC_A else String, i))
             t += GAPS_S[i % 3]
             time.sleep(max(0.0, t - time.monotonic()))
-        assert wait_until(lambda: sum(rec.recorder.counts().values()) == N_MESSAGES + 1, 3.0)
+        assert wait_until(lambda: sum(rec.recorder.counts().values()) == N_MESSAGES + 1, 3.0), rec.recorder.counts()
     finally:
         rec.finish()
         ros.remove(rec)

@@ -16,7 +16,8 @@ from drill_twin.cli import main  # noqa: E402
 from drill_twin.mcap_io import read_drill_twin_metadata  # noqa: E402
 from drill_twin.resimulate import resimulate  # noqa: E402
 
-SETS = ["--set", "well.survey=", "--set", "pipe.torque_loss_n_m=12000", "--set", "drive.rotary_speed_rpm=90"]
+SETS = ["--set", "well.survey=", "--set", "pipe.torque_loss_n_m=12000", "--set", "drive.rotary_speed_rpm=90",
+        "--set", "sim.initial_state=rest"]
 CONTRACT = {"/bha/lateral_position", "/bha/velocity", "/bit/angular_velocity", "/contact/wrench",
             "/drive/joint_states", "/vibration/state", "/string/joint_states", "/twin/config"}
 
