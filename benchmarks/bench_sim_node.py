@@ -100,7 +100,8 @@ class Child:
             a = self.report()
             time.sleep(0.5)
             b = self.report()
-            if a and all(b["counts"][t] - a["counts"][t] >= 40 for t in b["counts"]):
+            need = {t: 3 if t == "string/joint_states" else 40 for t in b["counts"]}  # 10 Hz against 100 Hz
+            if a and all(b["counts"][t] - a["counts"][t] >= need[t] for t in b["counts"]):
                 return
         raise RuntimeError("the listener receives nothing from the twin")
 
