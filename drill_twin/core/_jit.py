@@ -2,10 +2,45 @@
 
 The physics is written once, as scalar functions that numba compiles (``cache=True``, so the cost is paid once per
 machine). Without numba the same functions run as plain Python: correct, about 50x slower.
+
+numba validates a cached kernel against its own source file only, so a kernel in ``integrate.py`` would keep
+running an old ``rotor.py`` or ``vibration.py`` after an edit. The cache therefore lives in a folder named after a
+hash of every source file of ``drill_twin/core`` (unless ``NUMBA_CACHE_DIR`` is set): any change to the core is a
+new folder, and the folders of older sources are removed.
 """
 from __future__ import annotations
 
+import hashlib
 import os
+import shutil
+from pathlib import Path
+
+
+def core_source_hash(folder: Path | None = None) -> str:
+    """sha256 (first 16 hex digits) of the Python sources of ``folder`` (default: the core), in name order."""
+    h = hashlib.sha256()
+    for path in sorted((folder or Path(__file__).resolve().parent).glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_dir() -> Path | None:
+    """A writable cache folder for this exact core: next to the sources, else under the user's cache."""
+    tag = f"numba-{core_source_hash()}"
+    here = Path(__file__).resolve().parent / "__pycache__"
+    user = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "drill_twin"
+    for base in (here, user):
+        try:
+            (base / tag).mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(base / tag, os.W_OK):
+            for old in base.glob("numba-*"):  # kernels of older sources can never be used again
+                if old.name != tag:
+                    shutil.rmtree(old, ignore_errors=True)
+            return base / tag
+    return None
 
 try:  # pragma: no cover - exercised by whichever environment runs the tests
     if os.environ.get("DRILL_TWIN_NO_JIT"):
@@ -13,6 +48,10 @@ try:  # pragma: no cover - exercised by whichever environment runs the tests
     import numba as _numba
 
     HAVE_NUMBA = True
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        _dir = _cache_dir()
+        if _dir is not None:
+            _numba.config.CACHE_DIR = str(_dir)  # read when each kernel below enables its cache
 
     def njit(*args, **kwargs):
         kwargs.setdefault("cache", True)
