@@ -29,28 +29,34 @@ from .settings import check_fields, setting
 
 log = logging.getLogger(__name__)
 
-REGIMES = ("normal", "stick_slip", "bouncing", "stick_slip_bouncing")  # index = regime code
+REGIMES = ("normal", "stick_slip", "bouncing", "stick_slip_bouncing", "not_evaluated")  # index = regime code
+REGIME_NOT_EVALUATED = 4  # no torsional evidence in the window (MODEL.md 5.2): never "normal"
+REGIME_UNKNOWN = -1  # OUT_PREV_REGIME when no earlier full window is held
 WHIRL_LABELS = {-1: "backward", 0: "none", 1: "forward"}  # whirl direction code -> label
 
 # Packed parameter vector (pack_vibration).
 P_WINDOW_S, P_N_BLOCKS, P_BLOCK_S, P_STICK_SPEED, P_SEVERITY_THR, P_SEVERITY_CAP, P_STUCK_FRAC_THR = range(7)
 P_MIN_SURFACE, P_IMPACT_RATE_THR, P_IMPACT_MIN_SEP, P_WHIRL_BAND, P_WHIRL_BAND_FRAC, P_WHIRL_MIN_R = range(7, 13)
-N_PARAMS = 13
+P_MIN_TURNING, P_STALL_FRAC = range(13, 15)
+N_PARAMS = 15
 
 # Scalar state, shape (N_STATE,).
 S_STARTED, S_T_ORIGIN, S_LAST_T, S_BLOCK_K, S_BLOCK_END, S_CUR, S_PREV_CONTACT, S_RELEASE_T = range(8)
-N_STATE = 8
+S_PREV_REGIME = 8  # regime of the full window that ended one window_s before the current block's end, or -1
+N_STATE = 9
 
 # Per-block statistics, shape (n_blocks, N_BLOCK_FIELDS). Sums are time integrals (value * dt_s).
 B_DUR, B_EVAL, B_MIN, B_MAX, B_SUM, B_STUCK, B_LOW, B_HIGH = range(8)   # s, s, rad/s, rad/s, rad, s, count, count
 B_CONTACT, B_ANGMOM, B_R2, B_SPIN, B_SURF = range(8, 13)               # s, m^2, m^2 s, rad, rad
-N_BLOCK_FIELDS = 13
+B_TURN, B_END_REGIME = range(13, 15)  # s turning; regime code of the full window ending at this block's end or -1
+N_BLOCK_FIELDS = 15
 
 # Metrics written by vib_metrics, shape (N_OUT,).
 OUT_SEVERITY, OUT_STUCK_FRACTION, OUT_BIT_MIN, OUT_BIT_MAX, OUT_BIT_MEAN = range(5)
 OUT_WHIRL_RATE, OUT_WHIRL_DIR, OUT_LOW_PER_MIN, OUT_HIGH_PER_MIN, OUT_REGIME = range(5, 10)
 OUT_IMPACTS_PER_MIN, OUT_BHA_SPEED_MEAN, OUT_CONTACT_FRACTION, OUT_COVERED_S, OUT_EVALUATED_S = range(10, 15)
-N_OUT = 15
+OUT_TURNING_S, OUT_SURFACE_MEAN, OUT_PREV_REGIME, OUT_SETTLED = range(15, 19)
+N_OUT = 19
 
 # Return codes of vib_init / vib_update.
 STATUS_OK = 0          # sample accumulated in the current block
@@ -77,8 +83,12 @@ class VibrationParams:
     severity_cap: float = setting(10.0, "-", 1.0, 1000.0, "upper bound of the reported severity")
     stuck_fraction_threshold: float = setting(0.05, "-", 0.0, 1.0, "stick-slip when the stuck time fraction "
                                               "reaches this", lo_open=True)
-    min_surface_speed_rad_s: float = setting(1.0, "rad/s", 0.0, 50.0, "bit-speed statistics only from samples "
-                                             "with the surface at or above this (NORCE: 2*pi)")
+    min_surface_speed_rad_s: float = setting(1.0, "rad/s", 0.0, 50.0, "bit-speed statistics and severity only "
+                                             "from samples with the surface at or above this (NORCE: 2*pi)")
+    min_turning_speed_rad_s: float = setting(0.05, "rad/s", 0.0, 50.0, "the top drive turns from this speed: "
+                                             "slower (stopped, a connection) nothing torsional is evaluated")
+    stall_fraction: float = setting(0.5, "-", 0.0, 1.0, "the bit is also stuck when slower than this fraction of "
+                                    "the surface speed (what decides below min_surface_speed_rad_s)", lo_open=True)
     impact_rate_per_min: float = setting(10.0, "1/min", 0.0, 1e5, "bouncing when low+high wall impacts reach "
                                          "this rate", lo_open=True)
     impact_min_separation_s: float = setting(0.01, "s", 0.0, 10.0, "a contact onset counts as an impact only "
@@ -122,6 +132,8 @@ def pack_vibration(params: VibrationParams) -> np.ndarray:
     pv[P_WHIRL_BAND] = params.whirl_dead_band_rad_s
     pv[P_WHIRL_BAND_FRAC] = params.whirl_dead_band_fraction
     pv[P_WHIRL_MIN_R] = params.whirl_min_radius_m
+    pv[P_MIN_TURNING] = params.min_turning_speed_rad_s
+    pv[P_STALL_FRAC] = params.stall_fraction
     return pv
 
 
@@ -130,7 +142,7 @@ def new_vibration_state(params: VibrationParams, n_scenarios: int | None = None)
 
     Returns ``(state, blocks)`` of shapes (N_STATE,) and (n_blocks, N_BLOCK_FIELDS), or, with ``n_scenarios``,
     (n_scenarios, N_STATE) and (n_scenarios, n_blocks, N_BLOCK_FIELDS): pass ``state[i], blocks[i]`` to the njit
-    functions. Memory per scenario: 8 * (N_STATE + N_BLOCK_FIELDS * n_blocks) bytes (2144 B by default).
+    functions. Memory per scenario: 8 * (N_STATE + N_BLOCK_FIELDS * n_blocks) bytes (2472 B by default).
     """
     pv = pack_vibration(params)
     lead = () if n_scenarios is None else (int(n_scenarios),)
@@ -147,6 +159,7 @@ def _clear_block(b):
         b[j] = 0.0
     b[B_MIN] = np.inf
     b[B_MAX] = -np.inf
+    b[B_END_REGIME] = REGIME_UNKNOWN
 
 
 @njit
@@ -156,6 +169,7 @@ def vib_init(state, blocks, pv):
         return STATUS_BAD_SHAPE
     for i in range(N_STATE):
         state[i] = 0.0
+    state[S_PREV_REGIME] = REGIME_UNKNOWN
     for k in range(blocks.shape[0]):
         _clear_block(blocks[k])
     return STATUS_OK
@@ -172,6 +186,7 @@ def _start(state, t_s, dt_s, in_contact, pv):
     state[S_CUR] = 0.0
     state[S_PREV_CONTACT] = 1.0 if in_contact else 0.0
     state[S_RELEASE_T] = -np.inf
+    state[S_PREV_REGIME] = REGIME_UNKNOWN
 
 
 @njit
@@ -186,9 +201,12 @@ def _advance(state, blocks, t_s, pv):
         for k in range(n):
             _clear_block(blocks[k])
         cur = (cur + 1) % n
+        state[S_PREV_REGIME] = REGIME_UNKNOWN  # a gap of a window or more: no earlier window to compare with
     else:
         for _ in range(int(steps)):
             cur = (cur + 1) % n
+            # this slot held the block one window_s earlier: its end closed the window before the current one
+            state[S_PREV_REGIME] = blocks[cur][B_END_REGIME]
             _clear_block(blocks[cur])
     state[S_CUR] = cur
     state[S_BLOCK_K] += steps
@@ -200,8 +218,10 @@ def vib_update(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x
                bha_speed_rad_s, in_contact, pv):
     """Add one sample covering ``(t_s - dt_s, t_s]``. O(1); returns a STATUS_* code.
 
-    Bit-speed statistics (min, max, mean, stuck time) use only samples with ``surface_speed_rad_s >=
-    min_surface_speed_rad_s``. A contact onset (``in_contact`` False -> True) after at least
+    Bit-speed statistics (min, max, mean) use only samples with ``surface_speed_rad_s >=
+    min_surface_speed_rad_s``. The stuck test (bit slower than min(stick_speed_rad_s, stall_fraction * surface))
+    uses every sample with the top drive turning (surface at or above min_turning_speed_rad_s or the gate). When
+    the window slides, the regime of the window that just ended is kept (O(n_blocks) once per block). A contact onset (``in_contact`` False -> True) after at least
     ``impact_min_separation_s`` out of contact counts one impact, on the low side if ``y_m < 0``.
     """
     # one sum is non-finite iff some input is NaN/inf (or the sum overflows, which no physical input does)
@@ -214,18 +234,22 @@ def vib_update(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x
         return STATUS_TIME_BACKWARDS
     status = STATUS_OK
     if t_s - state[S_BLOCK_END] > _BOUNDARY_TOL * pv[P_BLOCK_S]:
+        _close_block(state, blocks, pv)
         _advance(state, blocks, t_s, pv)
         status = STATUS_NEW_BLOCK
     state[S_LAST_T] = t_s
     b = blocks[int(state[S_CUR])]
     b[B_DUR] += dt_s
-    if surface_speed_rad_s >= pv[P_MIN_SURFACE]:
+    gated = surface_speed_rad_s >= pv[P_MIN_SURFACE]
+    if gated or surface_speed_rad_s >= pv[P_MIN_TURNING]:
+        b[B_TURN] += dt_s
+        if bit_speed_rad_s < min(pv[P_STICK_SPEED], pv[P_STALL_FRAC] * surface_speed_rad_s):
+            b[B_STUCK] += dt_s
+    if gated:
         b[B_EVAL] += dt_s
         b[B_MIN] = min(b[B_MIN], bit_speed_rad_s)
         b[B_MAX] = max(b[B_MAX], bit_speed_rad_s)
         b[B_SUM] += bit_speed_rad_s * dt_s
-        if bit_speed_rad_s < pv[P_STICK_SPEED]:
-            b[B_STUCK] += dt_s
     if in_contact:
         b[B_CONTACT] += dt_s
         if state[S_PREV_CONTACT] == 0.0 and t_s - state[S_RELEASE_T] >= pv[P_IMPACT_MIN_SEP] * (1.0 - 1e-9):
@@ -263,15 +287,20 @@ def _whirl(dur, angmom, r2, spin, surf, pv, out):
 
 
 @njit
-def vib_metrics(state, blocks, out, pv):
-    """Write the window's metrics into ``out`` (N_OUT,) (indices OUT_*); return the regime code (index in REGIMES).
+def _regime(ev, turn, severity, stuck_fraction, impacts_per_min, pv):
+    """The regime code of MODEL.md 5.2 from the window's evaluated / turning time [s] and its metrics."""
+    if turn <= 0.0:
+        return REGIME_NOT_EVALUATED  # the top drive did not turn: no torsional evidence
+    stick = stuck_fraction >= pv[P_STUCK_FRAC_THR] or (ev > 0.0 and severity >= pv[P_SEVERITY_THR])
+    if not stick and ev <= 0.0:
+        return REGIME_NOT_EVALUATED  # turning below the gate, bit not stalled: the severity test was not made
+    return (1 if stick else 0) + (2 if impacts_per_min >= pv[P_IMPACT_RATE_THR] else 0)
 
-    Units: rad/s for speeds and the whirl rate, 1/min for impact rates, s for OUT_COVERED_S / OUT_EVALUATED_S.
-    Never NaN: severity, stuck fraction, rates, fractions, codes. NaN when nothing was evaluated: bit speed
-    min/max/mean (no sample above the surface-speed gate), whirl rate (orbit below ``whirl_min_radius_m``).
-    Cost O(n_blocks).
-    """
-    dur = ev = acc = stuck = low = high = contact = angmom = r2 = spin = surf = 0.0
+
+@njit
+def _summarise(blocks, out, pv):
+    """Fill ``out`` (N_OUT,) from the blocks held, all but OUT_PREV_REGIME / OUT_SETTLED; return the regime."""
+    dur = ev = turn = acc = stuck = low = high = contact = angmom = r2 = spin = surf = 0.0
     lo = np.inf
     hi = -np.inf
     for k in range(blocks.shape[0]):
@@ -280,6 +309,7 @@ def vib_metrics(state, blocks, out, pv):
         hi = max(hi, b[B_MAX])
         dur += b[B_DUR]
         ev += b[B_EVAL]
+        turn += b[B_TURN]
         acc += b[B_SUM]
         stuck += b[B_STUCK]
         low += b[B_LOW]
@@ -293,7 +323,8 @@ def vib_metrics(state, blocks, out, pv):
         out[j] = 0.0
     out[OUT_COVERED_S] = dur
     out[OUT_EVALUATED_S] = ev
-    stick = False
+    out[OUT_TURNING_S] = turn
+    out[OUT_STUCK_FRACTION] = stuck / turn if turn > 0.0 else 0.0
     if ev > 0.0:
         mean = acc / ev
         out[OUT_BIT_MIN] = lo
@@ -301,8 +332,6 @@ def vib_metrics(state, blocks, out, pv):
         out[OUT_BIT_MEAN] = mean
         den = max(mean, pv[P_STICK_SPEED], 1e-6)
         out[OUT_SEVERITY] = min((hi - lo) / (2.0 * den), pv[P_SEVERITY_CAP])
-        out[OUT_STUCK_FRACTION] = stuck / ev
-        stick = out[OUT_SEVERITY] >= pv[P_SEVERITY_THR] or out[OUT_STUCK_FRACTION] >= pv[P_STUCK_FRAC_THR]
     else:
         out[OUT_BIT_MIN] = np.nan
         out[OUT_BIT_MAX] = np.nan
@@ -313,10 +342,37 @@ def vib_metrics(state, blocks, out, pv):
     out[OUT_HIGH_PER_MIN] = high * per_min
     out[OUT_IMPACTS_PER_MIN] = (low + high) * per_min
     out[OUT_CONTACT_FRACTION] = contact / dur if dur > 0.0 else 0.0
+    out[OUT_SURFACE_MEAN] = surf / dur if dur > 0.0 else np.nan
     _whirl(dur, angmom, r2, spin, surf, pv, out)
-    bounce = out[OUT_IMPACTS_PER_MIN] >= pv[P_IMPACT_RATE_THR]
-    code = (1 if stick else 0) + (2 if bounce else 0)
+    code = _regime(ev, turn, out[OUT_SEVERITY], out[OUT_STUCK_FRACTION], out[OUT_IMPACTS_PER_MIN], pv)
     out[OUT_REGIME] = code
+    return code
+
+
+@njit
+def _close_block(state, blocks, pv):
+    """The current block is complete: keep, in it, the regime of the window ending at its end (-1 if that window
+    holds less than n_blocks - 0.5 blocks of samples, e.g. the first seconds). O(n_blocks), once per block."""
+    out = np.empty(N_OUT)
+    code = _summarise(blocks, out, pv)
+    full = out[OUT_COVERED_S] >= (blocks.shape[0] - 0.5) * pv[P_BLOCK_S]
+    blocks[int(state[S_CUR])][B_END_REGIME] = code if full else REGIME_UNKNOWN
+
+
+@njit
+def vib_metrics(state, blocks, out, pv):
+    """Write the window's metrics into ``out`` (N_OUT,) (indices OUT_*); return the regime code (index in REGIMES).
+
+    Units: rad/s for speeds and the whirl rate, 1/min for impact rates, s for OUT_COVERED_S / OUT_EVALUATED_S /
+    OUT_TURNING_S. Never NaN: severity, stuck fraction, rates, fractions, codes, OUT_PREV_REGIME (-1 = no earlier
+    full window), OUT_SETTLED (1.0 when the previous window's regime equals this one's, else 0.0). NaN when nothing
+    was evaluated: bit speed min/max/mean (no sample above the surface-speed gate), whirl rate (orbit below
+    ``whirl_min_radius_m``), mean surface speed (empty window). Cost O(n_blocks).
+    """
+    code = _summarise(blocks, out, pv)
+    prev = state[S_PREV_REGIME]
+    out[OUT_PREV_REGIME] = prev
+    out[OUT_SETTLED] = 1.0 if prev == code else 0.0
     return code
 
 
@@ -339,8 +395,10 @@ def metrics_to_dict(out: np.ndarray) -> dict:
     """Metrics array (N_OUT,) -> dict with SI-named keys and the ``regime`` / ``whirl`` labels."""
     regime = int(out[OUT_REGIME])
     whirl = int(out[OUT_WHIRL_DIR])
+    prev = int(out[OUT_PREV_REGIME])
     return {
-        "regime": REGIMES[regime], "regime_code": regime,
+        "regime": REGIMES[regime], "regime_code": regime, "settled": bool(out[OUT_SETTLED]),
+        "previous_regime": REGIMES[prev] if prev >= 0 else "n/a",
         "severity": float(out[OUT_SEVERITY]), "stuck_fraction": float(out[OUT_STUCK_FRACTION]),
         "bit_speed_min_rad_s": float(out[OUT_BIT_MIN]), "bit_speed_max_rad_s": float(out[OUT_BIT_MAX]),
         "bit_speed_mean_rad_s": float(out[OUT_BIT_MEAN]),
@@ -349,6 +407,7 @@ def metrics_to_dict(out: np.ndarray) -> dict:
         "low_impacts_per_min": float(out[OUT_LOW_PER_MIN]), "high_impacts_per_min": float(out[OUT_HIGH_PER_MIN]),
         "impacts_per_min": float(out[OUT_IMPACTS_PER_MIN]), "contact_fraction": float(out[OUT_CONTACT_FRACTION]),
         "window_covered_s": float(out[OUT_COVERED_S]), "evaluated_s": float(out[OUT_EVALUATED_S]),
+        "turning_s": float(out[OUT_TURNING_S]), "surface_speed_mean_rad_s": float(out[OUT_SURFACE_MEAN]),
     }
 
 

@@ -29,8 +29,9 @@ def times(t_end: float, dt: float = DT) -> np.ndarray:
     return dt * np.arange(1, int(round(t_end / dt)) + 1)
 
 
-def feed(t, bit, surf=OMEGA, x=0.0, y=0.0, vx=0.0, vy=0.0, spin=None, contact=False, params=P, dt=DT):
-    """Run a series through the njit path (vib_feed); return the metrics dict."""
+def feed(t, bit, surf=OMEGA, x=0.0, y=0.0, vx=0.0, vy=0.0, spin=None, contact=False, params=P, dt=DT,
+         arrays=False):
+    """Run a series through the njit path (vib_feed); return the metrics dict (or the (state, blocks) arrays)."""
     n = t.shape[0]
     full = [np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy()
             for v in (bit, surf, x, y, vx, vy, bit if spin is None else spin)]
@@ -38,6 +39,8 @@ def feed(t, bit, surf=OMEGA, x=0.0, y=0.0, vx=0.0, vy=0.0, spin=None, contact=Fa
     state, blocks = vib.new_vibration_state(params)
     pv = vib.pack_vibration(params)
     assert vib.vib_feed(state, blocks, t, np.full(n, dt), *full, c, pv) == 0
+    if arrays:
+        return state, blocks
     out = np.zeros(vib.N_OUT)
     vib.vib_metrics(state, blocks, out, pv)
     return vib.metrics_to_dict(out)
@@ -105,15 +108,62 @@ def test_severity_is_finite_when_the_bit_is_stuck_or_backspins():
     assert wild["severity"] == P.severity_cap
 
 
-def test_slow_surface_samples_are_not_evaluated():
+def test_a_stopped_top_drive_gives_no_verdict():
     t = times(25.0)
-    m = feed(t, 0.0, surf=0.5)  # drive below min_surface_speed_rad_s: a connection, not stick-slip
-    assert m["evaluated_s"] == 0.0 and m["severity"] == 0.0 and m["stuck_fraction"] == 0.0
-    assert math.isnan(m["bit_speed_mean_rad_s"]) and m["regime"] == "normal"
+    m = feed(t, 0.0, surf=0.0)  # a connection: nothing turns, so nothing torsional can be judged
+    assert m["evaluated_s"] == 0.0 and m["turning_s"] == 0.0 and m["stuck_fraction"] == 0.0
+    assert math.isnan(m["bit_speed_mean_rad_s"]) and m["regime"] == "not_evaluated"
+    assert feed(t, 0.0, surf=0.9 * P.min_turning_speed_rad_s)["regime"] == "not_evaluated"
     # start-up: stopped for 10 s, then steady; only the steady part counts
     m = feed(t, np.where(t <= 10.0, 0.0, OMEGA), surf=np.where(t <= 10.0, 0.0, OMEGA))
     assert m["severity"] == 0.0 and m["regime"] == "normal"
-    assert m["evaluated_s"] == pytest.approx(15.0)
+    assert m["evaluated_s"] == pytest.approx(15.0) and m["turning_s"] == pytest.approx(15.0)
+
+
+def test_a_bit_stuck_below_the_surface_gate_is_stick_slip():
+    """Issue 13: 5 rpm (0.524 rad/s) is below min_surface_speed_rad_s, and the bit creeps at 0..0.068 rad/s."""
+    t = times(25.0)
+    surf = 5 * math.pi / 30
+    bit = 0.034 + 0.034 * np.sin(2 * np.pi * t / 3.0)
+    m = feed(t, bit, surf=surf)
+    assert m["evaluated_s"] == 0.0 and m["turning_s"] == pytest.approx(20.0)
+    assert m["stuck_fraction"] == 1.0 and m["regime"] == "stick_slip"
+    # below the gate the stuck test is relative: slower than stall_fraction * surface = 0.262 rad/s
+    half = feed(t, np.where(np.mod(t, 4.0) < 1.0, 0.2, 0.3), surf=surf)
+    assert half["stuck_fraction"] == pytest.approx(0.25, abs=2e-3) and half["regime"] == "stick_slip"
+
+
+def test_a_bit_turning_with_a_slow_surface_is_not_evaluated_not_normal():
+    t = times(25.0)
+    m = feed(t, 0.52, surf=0.524)  # follows the surface; the severity test needs the gate, so no "normal"
+    assert m["stuck_fraction"] == 0.0 and m["regime"] == "not_evaluated"
+    assert feed(t, 0.52, surf=0.524, params=VibrationParams(min_surface_speed_rad_s=0.5))["regime"] == "normal"
+
+
+def test_settled_when_the_last_two_windows_agree():
+    t = times(60.0)
+    steady = feed(t, OMEGA)
+    assert steady["settled"] and steady["previous_regime"] == "normal"
+    # stick-slip until 30 s, normal after: at 60 s the windows (20, 40] and (40, 60] disagree
+    bit = np.where(t <= 30.0, square_stick_slip(t), OMEGA)
+    m = feed(t, bit)
+    assert m["regime"] == "normal" and m["previous_regime"] == "stick_slip" and not m["settled"]
+    assert feed(times(80.0), np.where(times(80.0) <= 30.0, square_stick_slip(times(80.0)), OMEGA))["settled"]
+
+
+def test_settled_needs_two_full_windows():
+    # the previous window is known from t = 2 window_s - block_s (its end, window_s earlier, closed a full window)
+    mon = VibrationMonitor(P, DT)
+    known = []
+    for t in times(41.0):
+        mon.update(t, OMEGA, OMEGA, 0.0, 0.0, 0.0, 0.0, OMEGA, False)
+        if abs(t - round(t)) < DT / 2:
+            m = mon.metrics()
+            known.append((round(t), m["settled"], m["previous_regime"]))
+    assert all(not s and p == "n/a" for tt, s, p in known if tt <= 39)
+    assert all(s and p == "normal" for tt, s, p in known if tt >= 40)
+    mon.update(200.0, OMEGA, OMEGA, 0.0, 0.0, 0.0, 0.0, OMEGA, False)  # a gap longer than the window
+    assert not mon.metrics()["settled"] and mon.metrics()["previous_regime"] == "n/a"
 
 
 # ---- lateral: whirl ---------------------------------------------------------------------------------------------
@@ -281,7 +331,7 @@ def test_njit_path_and_python_wrapper_agree():
     with pytest.raises(ParameterError, match="window_s"):
         mon.reconfigure(VibrationParams(window_s=10.0))
     mon.reset()
-    assert mon.metrics()["window_covered_s"] == 0.0 and mon.regime == "normal"
+    assert mon.metrics()["window_covered_s"] == 0.0 and mon.regime == "not_evaluated"
 
 
 _FALLBACK = """
@@ -298,7 +348,7 @@ vib.vib_feed(state, blocks, t, np.full(t.size, 0.01), 10.47 * (1 + 0.9 * np.sin(
              0.03 * np.cos(t), 0.03 * np.sin(t), -0.03 * np.sin(t), 0.03 * np.cos(t), np.full(t.size, 10.47), c, pv)
 out = np.zeros(vib.N_OUT)
 vib.vib_metrics(state, blocks, out, pv)
-print(json.dumps(out.tolist()))
+print(json.dumps([v if np.isfinite(v) else None for v in out.tolist()]))
 """
 
 
@@ -308,12 +358,10 @@ def test_pure_python_fallback_matches_numba_and_needs_no_rclpy():
     assert res.returncode == 0, res.stderr
     t = 0.01 * np.arange(1, 3001)
     m = feed(t, OMEGA * (1 + 0.9 * np.sin(t)), x=0.03 * np.cos(t), y=0.03 * np.sin(t), vx=-0.03 * np.sin(t),
-             vy=0.03 * np.cos(t), spin=OMEGA, contact=np.mod(t, 0.7) < 0.1, dt=0.01)
-    np.testing.assert_allclose(json.loads(res.stdout), [m[k] for k in (
-        "severity", "stuck_fraction", "bit_speed_min_rad_s", "bit_speed_max_rad_s", "bit_speed_mean_rad_s",
-        "whirl_rate_rad_s", "whirl_code", "low_impacts_per_min", "high_impacts_per_min", "regime_code",
-        "impacts_per_min", "bha_speed_mean_rad_s", "contact_fraction", "window_covered_s", "evaluated_s")],
-        rtol=1e-12)
+             vy=0.03 * np.cos(t), spin=OMEGA, contact=np.mod(t, 0.7) < 0.1, dt=0.01, arrays=True)
+    ref = np.zeros(vib.N_OUT)
+    vib.vib_metrics(*m, ref, vib.pack_vibration(P))
+    np.testing.assert_allclose(np.array(json.loads(res.stdout), dtype=float), ref, rtol=1e-12)
 
 
 def test_batch_layout_rows_are_independent_scenarios():
