@@ -66,7 +66,9 @@
       severity_threshold: 0.8  # stick-slip when (max-min)/(2 mean) reaches this (LAVI); a finite value in (0, 10]
       severity_cap: 10.0  # upper bound of the reported severity; a finite value in [1, 1000]
       stuck_fraction_threshold: 0.05  # stick-slip when the stuck time fraction reaches this; a finite value in (0, 1]
-      min_surface_speed_rad_s: 1.0  # bit-speed statistics only from samples with the surface at or above this (NORCE: 2*pi); a finite value in [0, 50] rad/s
+      min_surface_speed_rad_s: 1.0  # bit-speed statistics and severity only from samples with the surface at or above this (NORCE: 2*pi); a finite value in [0, 50] rad/s
+      min_turning_speed_rad_s: 0.05  # the top drive turns from this speed: slower (stopped, a connection) nothing torsional is evaluated; a finite value in [0, 50] rad/s
+      stall_fraction: 0.5  # the bit is also stuck when slower than this fraction of the surface speed (what decides below min_surface_speed_rad_s); a finite value in (0, 1]
       impact_rate_per_min: 10.0  # bouncing when low+high wall impacts reach this rate; a finite value in (0, 100000] 1/min
       impact_min_separation_s: 0.01  # a contact onset counts as an impact only after this long out of contact (chatter filter); a finite value in [0, 10] s
       whirl_dead_band_rad_s: 0.1  # whirl 'none' when |mean whirl rate| is at most this; a finite value in [0, 100] rad/s

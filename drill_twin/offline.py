@@ -38,7 +38,8 @@ class OfflineResult:
         w = self.column("w_rad_s")
         v = self.vibration
         return {
-            "regime": v["regime"], "stick_slip_severity": v["severity"], "stick_time_fraction": v["stuck_fraction"],
+            "regime": v["regime"], "settled": v["settled"], "previous_regime": v["previous_regime"],
+            "stick_slip_severity": v["severity"], "stick_time_fraction": v["stuck_fraction"],
             "whirl": v["whirl"], "low_side_impacts_per_min": v["low_impacts_per_min"],
             "high_side_impacts_per_min": v["high_impacts_per_min"],
             "bit_speed_mean_rad_s": float(w.mean()) if len(w) else float("nan"),
@@ -47,6 +48,7 @@ class OfflineResult:
             "window_bit_speed_mean_rad_s": v["bit_speed_mean_rad_s"],
             "window_bit_speed_min_rad_s": v["bit_speed_min_rad_s"],
             "window_bit_speed_max_rad_s": v["bit_speed_max_rad_s"],
+            "window_evaluated_s": v["evaluated_s"],
             "fault": self.fault,
         }
 

@@ -78,3 +78,78 @@ def _save(fig, path: Path) -> Path:
 
     plt.close(fig)
     return path
+
+
+# ---- operating-envelope maps (the seed's Fig. 10) ---------------------------------------------------------------
+
+COLORS = {"normal": "#2ca02c", "stick_slip": "#1f77b4", "bouncing": "#ff7f0e", "stick_slip_bouncing": "#d62728",
+          "not_evaluated": "#7f7f7f", "unfinished": "#ffffff"}
+UNSETTLED_HATCH = "///"
+
+
+def envelope_map(result, path: Path, title: str = "") -> Path:
+    """Fig. 10-style PNG of a :class:`drill_twin.sweep.SweepResult` (see :func:`draw_envelope`). Returns the path."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    draw_envelope(ax, result, title)
+    return _save(fig, Path(path))
+
+
+def draw_envelope(ax, result, title: str = "") -> dict:
+    """Draw the map on ``ax``: one colour per regime (not_evaluated grey, unfinished white), unsettled cells
+    hatched, the recommended window outlined in black, the start procedure and string model in the title.
+
+    Returns what was drawn: ``{"unsettled": [(i, j), ...], "window": Rectangle | None, "legend": [labels]}``.
+    """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch, Rectangle
+
+    from .advisor import UNFINISHED, recommended_window, settled
+    from .core import vibration as V
+
+    labels = list(V.REGIMES) + ["unfinished"]
+    codes = np.where(result.regime == UNFINISHED, len(V.REGIMES), result.regime)
+    xe, ye = _edges(np.array(result.x.values, dtype=float)), _edges(np.array(result.y.values, dtype=float))
+    ax.pcolormesh(xe, ye, codes, cmap=ListedColormap([COLORS[k] for k in labels]), vmin=-0.5,
+                  vmax=len(labels) - 0.5, shading="flat", edgecolors="#00000020", linewidth=0.3)
+    handles = [Patch(facecolor=COLORS[labels[c]], edgecolor="k", lw=0.5, label=labels[c])
+               for c in sorted(set(codes.ravel().tolist()))]
+    unsettled = ~settled(result) & (result.regime != UNFINISHED)
+    cells = [(int(i), int(j)) for j, i in zip(*np.nonzero(unsettled))]
+    for i, j in cells:
+        ax.add_patch(Rectangle((xe[i], ye[j]), xe[i + 1] - xe[i], ye[j + 1] - ye[j], fill=False, lw=0,
+                               hatch=UNSETTLED_HATCH))
+    if cells:
+        handles.append(Patch(facecolor="white", edgecolor="k", hatch=UNSETTLED_HATCH, label="unsettled"))
+    win, outline = recommended_window(result), None
+    if win is not None:
+        (i0, i1), (j0, j1) = win.cols, win.rows
+        outline = Rectangle((xe[i0], ye[j0]), xe[i1 + 1] - xe[i0], ye[j1 + 1] - ye[j0], fill=False, lw=2.5,
+                            ec="k", zorder=5, clip_on=False)
+        ax.add_patch(outline)
+        handles.append(Patch(facecolor="none", edgecolor="k", lw=2.5, label="recommended window"))
+    else:
+        handles.append(Patch(facecolor="none", edgecolor="none", label="no recommended window"))
+    ax.set(xlabel=_axis_label(result.x.key), ylabel=_axis_label(result.y.key),
+           title=f"{title or 'bit state'}\nstart: {result.initial_state}, string: {result.string_model}")
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    return {"unsettled": cells, "window": outline, "legend": [h.get_label() for h in handles]}
+
+
+def _axis_label(key: str) -> str:
+    """``bit.wob_n`` -> ``bit.wob_n [N]`` (the unit of the setting's one definition)."""
+    from .core.params import Config
+    from .core.settings import iter_settings
+
+    for name, _, spec, _ in iter_settings(Config()):
+        if name == key and spec.unit not in ("", "-"):
+            return f"{key} [{spec.unit}]"
+    return key
+
+
+def _edges(v: np.ndarray) -> np.ndarray:
+    """Cell edges around the values ``v`` (n,) -> (n + 1,), half-way between neighbours."""
+    if len(v) == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])

@@ -4,6 +4,11 @@ Either axis is any numeric configuration key (``drive.rotary_speed_rpm``, ``bit.
 ``pipe.friction_coeff``, ``bit.b0_m`` ...; a bare field name such as ``rotary_speed_rpm`` is accepted when it is
 unique). Cells are run in chunks, locally (numba threads, or ``workers`` processes) or on a dask.distributed
 cluster; every cell is independent, so the results are identical whichever way they were computed.
+
+With ``max_duration_s`` (``--settle auto``) a cell whose verdict has not settled is run again, for twice as long
+(at least one window longer), until it settles or reaches ``max_duration_s``. Runs are deterministic, so a cell
+run again gives bit for bit what one longer run would. Verdicts, the recommended window and the CSV:
+:mod:`drill_twin.advisor`; the map: :func:`drill_twin.plots.envelope_map`.
 """
 from __future__ import annotations
 
@@ -14,16 +19,14 @@ from typing import Callable
 
 import numpy as np
 
+from . import advisor
+from .advisor import UNFINISHED, recommended_window, write_csv
 from .core import vibration as V
 from .core.batch import DEFAULT_CHUNK, run_batch
 from .core.errors import ParameterError
 from .core.params import Config, validate
 from .core.settings import flatten, replace_dotted
 
-METRIC_COLUMNS = (("severity", V.OUT_SEVERITY), ("stick_fraction", V.OUT_STUCK_FRACTION),
-                  ("low_side_impacts_per_min", V.OUT_LOW_PER_MIN), ("high_side_impacts_per_min", V.OUT_HIGH_PER_MIN),
-                  ("mean_bit_speed_rad_s", V.OUT_BIT_MEAN), ("whirl_rate_rad_s", V.OUT_WHIRL_RATE))
-UNFINISHED = -1  # regime code of a cell not computed (interrupted sweep)
 
 
 @dataclass(frozen=True)
@@ -68,22 +71,40 @@ def resolve_key(key: str, base: Config) -> str:
 
 @dataclass
 class SweepResult:
+    """A finished (or interrupted) sweep. Arrays are (ny, nx) (y outer), metrics (ny, nx, vibration.N_OUT)."""
+
     x: Axis
     y: Axis
-    regime: np.ndarray  # (ny, nx) codes, UNFINISHED where not computed
-    metrics: np.ndarray  # (ny, nx, vibration.N_OUT)
-    status: np.ndarray  # (ny, nx)
+    regime: np.ndarray  # codes (index in vibration.REGIMES), UNFINISHED where not computed
+    metrics: np.ndarray
+    status: np.ndarray  # 0 ok, 1 numerical fault
+    duration_s: np.ndarray | None = None  # simulated seconds per cell (0 where unfinished)
+    initial_state: str = "rest"  # the start every cell was run from (sim.initial_state)
+    string_model: str = "lumped"  # string.model of the cells
+
+    def __post_init__(self):
+        if self.duration_s is None:
+            self.duration_s = np.zeros(self.regime.shape)
 
     @property
     def n_cells(self) -> int:
         return self.regime.size
 
+    @property
+    def settled(self) -> np.ndarray:
+        """(ny, nx) bool: the last two windows of the cell agree."""
+        return advisor.settled(self)
+
     def rows(self):
+        """(x, y, regime label, metrics (N_OUT,), status) per cell, row-major."""
         for j, yv in enumerate(self.y.values):
             for i, xv in enumerate(self.x.values):
-                code = int(self.regime[j, i])
-                label = "unfinished" if code == UNFINISHED else V.REGIMES[code]
-                yield xv, yv, label, self.metrics[j, i], int(self.status[j, i])
+                yield xv, yv, advisor.label(int(self.regime[j, i])), self.metrics[j, i], int(self.status[j, i])
+
+
+def string_model(cfg: Config) -> str:
+    """``string.model`` of a configuration (``lumped`` for a configuration that predates the setting)."""
+    return str(getattr(getattr(cfg, "string", None), "model", "lumped"))
 
 
 def grid_configs(base: Config, x: Axis, y: Axis, extra: dict | None = None) -> list[Config]:
@@ -96,35 +117,57 @@ def grid_configs(base: Config, x: Axis, y: Axis, extra: dict | None = None) -> l
     return out
 
 
+def next_duration(duration_s: float, window_s: float, max_duration_s: float) -> float:
+    """The next run length of a cell that has not settled: twice as long, at least one window more, capped."""
+    return min(max_duration_s, duration_s + max(window_s, duration_s))
+
+
 def _run_chunk(args, progress=None):
-    cfgs, duration_s, settle_s = args
+    """Run a chunk of cells; with a maximum duration, run the unsettled ones again, longer, until they settle.
+
+    Returns (metrics (n, N_OUT), status (n,), simulated seconds (n,))."""
+    cfgs, duration_s, settle_s, max_duration_s = args
     res = run_batch(cfgs, duration_s, settle_s, progress=progress)
-    return res.metrics, res.status
+    metrics, status = res.metrics, res.status
+    ran = np.full(len(cfgs), float(duration_s))
+    d = float(duration_s)
+    while max_duration_s is not None and d < max_duration_s:
+        todo = np.flatnonzero((metrics[:, V.OUT_SETTLED] < 0.5) & (status == 0))
+        if todo.size == 0:
+            break
+        d = next_duration(d, cfgs[0].vibration.window_s, max_duration_s)
+        again = run_batch([cfgs[i] for i in todo], d, settle_s, progress=progress)
+        metrics[todo], status[todo], ran[todo] = again.metrics, again.status, d
+    return metrics, status, ran
 
 
 def run_sweep(base: Config, x: Axis, y: Axis, duration_s: float, settle_s: float = 0.0, workers: int = 0,
               dask_address: str | None = None, chunk: int = DEFAULT_CHUNK, extra: dict | None = None,
-              progress: Callable[[int], None] | None = None, client=None) -> SweepResult:
-    """Run the grid. ``progress(n)`` is told the scenario-steps done (total: cells x duration/dt).
+              progress: Callable[[int], None] | None = None, client=None,
+              max_duration_s: float | None = None) -> SweepResult:
+    """Run the grid. ``progress(n)`` is told the scenario-steps done (total: cells x duration/dt, more with
+    ``max_duration_s``, which runs unsettled cells again up to that length, see :func:`next_duration`).
 
     Ctrl-C returns the cells finished so far (the others are marked UNFINISHED).
     """
+    if max_duration_s is not None and not (math.isfinite(max_duration_s) and max_duration_s >= duration_s):
+        raise ParameterError("max_duration_s", max_duration_s, f"a finite value >= duration_s = {duration_s:g} s")
     cfgs = grid_configs(base, x, y, extra)
     n = len(cfgs)
     chunk = max(1, min(chunk, math.ceil(n / max(1, workers or 1))))
-    tasks = [(cfgs[i:i + chunk], duration_s, settle_s) for i in range(0, n, chunk)]
+    tasks = [(cfgs[i:i + chunk], duration_s, settle_s, max_duration_s) for i in range(0, n, chunk)]
     metrics = np.full((n, V.N_OUT), np.nan)
     status = np.zeros(n, dtype=np.int64)
+    ran = np.zeros(n)
     done = np.zeros(n, dtype=bool)
-
-    steps = int(round(duration_s / base.sim.dt_s))
 
     def collect(k, res, report=True):
         lo = k * chunk
-        metrics[lo:lo + len(res[1])], status[lo:lo + len(res[1])] = res
-        done[lo:lo + len(res[1])] = True
+        hi = lo + len(res[1])
+        metrics[lo:hi], status[lo:hi], ran[lo:hi] = res
+        done[lo:hi] = True
         if progress is not None and report:
-            progress(len(res[1]) * steps)
+            progress(int(round(res[2].sum() / base.sim.dt_s)))
 
     try:
         if dask_address or client is not None:
@@ -138,7 +181,8 @@ def run_sweep(base: Config, x: Axis, y: Axis, duration_s: float, settle_s: float
         pass  # keep the finished cells: the caller writes the partial map
     regime = np.where(done, np.nan_to_num(metrics[:, V.OUT_REGIME], nan=UNFINISHED), UNFINISHED).astype(int)
     shape = (len(y.values), len(x.values))
-    return SweepResult(x, y, regime.reshape(shape), metrics.reshape(shape + (V.N_OUT,)), status.reshape(shape))
+    return SweepResult(x, y, regime.reshape(shape), metrics.reshape(shape + (V.N_OUT,)), status.reshape(shape),
+                       np.where(done, ran, 0.0).reshape(shape), cfgs[0].sim.initial_state, string_model(cfgs[0]))
 
 
 def _run_processes(tasks, workers, collect) -> None:
@@ -173,92 +217,12 @@ def _run_dask(tasks, address, client, collect) -> None:
             client.close()
 
 
-def recommended_window(result: SweepResult) -> tuple[tuple[float, float], tuple[float, float], int] | None:
-    """The largest axis-aligned rectangle of ``normal`` cells: ((x_lo, x_hi), (y_lo, y_hi), n_cells), or None."""
-    ok = result.regime == 0
-    ny, nx = ok.shape
-    best = (0, None)
-    heights = np.zeros(nx, dtype=int)
-    for j in range(ny):
-        heights = np.where(ok[j], heights + 1, 0)
-        stack: list[int] = []
-        for i in range(nx + 1):
-            h = heights[i] if i < nx else 0
-            while stack and heights[stack[-1]] >= h:
-                top = stack.pop()
-                left = stack[-1] + 1 if stack else 0
-                area = heights[top] * (i - left)
-                if area > best[0]:
-                    best = (area, (left, i - 1, j - heights[top] + 1, j))
-            stack.append(i)
-    if best[1] is None:
-        return None
-    i0, i1, j0, j1 = best[1]
-    xs, ys = result.x.values, result.y.values
-    return (xs[i0], xs[i1]), (ys[j0], ys[j1]), best[0]
-
-
-def write_csv(result: SweepResult, path) -> None:
-    import csv
-    from pathlib import Path
-
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow([result.x.key, result.y.key, "regime"] + [c for c, _ in METRIC_COLUMNS] + ["numerical_fault"])
-        for xv, yv, label, m, st in result.rows():
-            w.writerow([f"{xv:g}", f"{yv:g}", label] + [f"{m[i]:.6g}" for _, i in METRIC_COLUMNS] + [st])
-
-
-COLORS = {"normal": "#2ca02c", "stick_slip": "#1f77b4", "bouncing": "#ff7f0e", "stick_slip_bouncing": "#d62728",
-          "unfinished": "#dddddd"}
-
-
 def plot_map(result: SweepResult, path, title: str = "") -> None:
-    import matplotlib
+    """The Fig. 10-style PNG of :func:`drill_twin.plots.envelope_map`."""
+    from .plots import envelope_map
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Patch
-
-    labels = list(V.REGIMES) + ["unfinished"]
-    codes = np.where(result.regime == UNFINISHED, len(V.REGIMES), result.regime)
-    cmap = ListedColormap([COLORS[k] for k in labels])
-    fig, ax = plt.subplots(figsize=(7, 5))
-    xs, ys = np.array(result.x.values), np.array(result.y.values)
-    ax.pcolormesh(_edges(xs), _edges(ys), codes, cmap=cmap, vmin=-0.5, vmax=len(labels) - 0.5, shading="flat")
-    ax.set(xlabel=_axis_label(result.x.key), ylabel=_axis_label(result.y.key), title=title or "bit state")
-    present = sorted(set(codes.ravel().tolist()))
-    ax.legend(handles=[Patch(color=COLORS[labels[c]], label=labels[c]) for c in present], loc="upper left",
-              bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    win = recommended_window(result)
-    if win:
-        (x0, x1), (y0, y1), _ = win
-        dx = (xs[1] - xs[0]) / 2 if len(xs) > 1 else 0.5
-        dy = (ys[1] - ys[0]) / 2 if len(ys) > 1 else 0.5
-        ax.add_patch(plt.Rectangle((x0 - dx, y0 - dy), x1 - x0 + 2 * dx, y1 - y0 + 2 * dy, fill=False, lw=2,
-                                   ec="k", ls="--", label="recommended"))
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    envelope_map(result, path, title)
 
 
-def _axis_label(key: str) -> str:
-    """``bit.wob_n`` -> ``bit.wob_n [N]`` (the unit of the setting's one definition)."""
-    from .core.settings import iter_settings
-
-    for name, _, spec, _ in iter_settings(Config()):
-        if name == key and spec.unit not in ("", "-"):
-            return f"{key} [{spec.unit}]"
-    return key
-
-
-def _edges(v: np.ndarray) -> np.ndarray:
-    if len(v) == 1:
-        return np.array([v[0] - 0.5, v[0] + 0.5])
-    mid = (v[1:] + v[:-1]) / 2
-    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
-
-
-__all__ = ["Axis", "SweepResult", "run_sweep", "recommended_window", "write_csv", "plot_map", "grid_configs"]
+__all__ = ["Axis", "SweepResult", "run_sweep", "recommended_window", "write_csv", "plot_map", "grid_configs",
+           "next_duration", "string_model", "UNFINISHED"]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -65,17 +66,24 @@ def _mcap_sink(path: Path, cfg):
     return ContractLogWriter(path, cfg)
 
 
+def _num(v: float) -> str:
+    """A summary number: 3 decimals, or 'n/a' when it was not evaluated (never 'nan')."""
+    return f"{v:.3f}" if math.isfinite(v) else "n/a"
+
+
 def _print_summary(result, out) -> None:
     s = result.summary()
     print(f"well {result.config.well.name}: {len(result.t)} samples over {result.t[-1] if len(result.t) else 0:.2f} s")
-    print(f"regime: {s['regime']}  (stick-slip severity {s['stick_slip_severity']:.3f}, "
+    print(f"regime: {s['regime']} ({'settled' if s['settled'] else 'not settled'}: previous window "
+          f"{s['previous_regime']}; stick-slip severity "
+          f"{_num(s['stick_slip_severity'] if s['window_evaluated_s'] > 0 else math.nan)}, "
           f"stuck {100 * s['stick_time_fraction']:.1f} % of the window, whirl {s['whirl']})")
     print(f"wall impacts per minute: low side {s['low_side_impacts_per_min']:.1f}, "
           f"high side {s['high_side_impacts_per_min']:.1f}")
-    print(f"bit speed [rad/s]: mean {s['bit_speed_mean_rad_s']:.3f}, range "
-          f"{s['bit_speed_min_rad_s']:.3f} .. {s['bit_speed_max_rad_s']:.3f} (whole run); last window mean "
-          f"{s['window_bit_speed_mean_rad_s']:.3f}, range {s['window_bit_speed_min_rad_s']:.3f} .. "
-          f"{s['window_bit_speed_max_rad_s']:.3f}")
+    print(f"bit speed [rad/s]: mean {_num(s['bit_speed_mean_rad_s'])}, range "
+          f"{_num(s['bit_speed_min_rad_s'])} .. {_num(s['bit_speed_max_rad_s'])} (whole run); last window mean "
+          f"{_num(s['window_bit_speed_mean_rad_s'])}, range {_num(s['window_bit_speed_min_rad_s'])} .. "
+          f"{_num(s['window_bit_speed_max_rad_s'])}")
     if result.fault:
         print(f"NUMERICAL FAULT: {result.fault}")
     if out:

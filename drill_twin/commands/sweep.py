@@ -14,8 +14,11 @@ def register(sub) -> None:
     p.add_argument("--x", required=True, metavar="KEY=START:STOP:STEP", help="x axis, e.g. rotary_speed_rpm=20:200:10")
     p.add_argument("--y", required=True, metavar="KEY=START:STOP:STEP", help="y axis, e.g. bit.wob_n=10000:160000:10000")
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per cell (default 60)")
-    p.add_argument("--settle", type=float, default=20.0,
-                   help="seconds ignored by the classifier at the start of each cell (default 20)")
+    p.add_argument("--settle", type=_settle, default=20.0, metavar="SECONDS|auto",
+                   help="seconds ignored by the classifier at the start of each cell (default 20); 'auto': as 20, "
+                        "and a cell whose verdict has not settled is run again, longer, up to --max-duration")
+    p.add_argument("--max-duration", type=float, default=300.0,
+                   help="with --settle auto: longest run of a cell, s (default 300)")
     p.add_argument("--workers", type=int, default=0, help="local processes (default: numba threads in one process)")
     p.add_argument("--dask", default=None, metavar="SCHEDULER_ADDRESS", help="run on a dask.distributed cluster")
     p.add_argument("--out", type=Path, default=None, help="CSV, one row per cell")
@@ -24,10 +27,21 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+AUTO_SETTLE_S = 20.0  # seconds ignored at the start of each cell with --settle auto
+
+
+def _settle(text: str):
+    """``--settle``: seconds (a float) or ``auto``."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    return float(text)  # argparse turns the ValueError into "invalid _settle value" (exit 2)
+
+
 def run(args) -> int:
     from tqdm import tqdm
 
-    from ..sweep import Axis, plot_map, recommended_window, run_sweep, write_csv
+    from ..advisor import summary_lines
+    from ..sweep import Axis, plot_map, run_sweep, write_csv
     from .simulate import load
 
     base = load(args)
@@ -36,22 +50,16 @@ def run(args) -> int:
     total = len(x.values) * len(y.values) * steps
     bar = tqdm(total=total, unit="step", unit_scale=True, desc="sweep", file=sys.stderr,
                disable=args.no_progress or not sys.stderr.isatty())
+    auto = args.settle == "auto"
     try:
-        result = run_sweep(base, x, y, args.duration, args.settle, workers=args.workers, dask_address=args.dask,
-                           progress=bar.update)
+        result = run_sweep(base, x, y, args.duration, AUTO_SETTLE_S if auto else args.settle, workers=args.workers,
+                           dask_address=args.dask, progress=bar.update,
+                           max_duration_s=args.max_duration if auto else None)
     finally:
         bar.close()
     unfinished = int((result.regime < 0).sum())
-    counts = {}
-    for _, _, label, _, _ in result.rows():
-        counts[label] = counts.get(label, 0) + 1
-    print(f"{result.n_cells} cells: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
-    win = recommended_window(result)
-    if win is None:
-        print("recommended window: none (no normal cell)")
-    else:
-        (x0, x1), (y0, y1), n = win
-        print(f"recommended window ({n} normal cells): {x.key} {x0:g} .. {x1:g}, {y.key} {y0:g} .. {y1:g}")
+    for line in summary_lines(result):
+        print(line)
     if args.out:
         write_csv(result, args.out)
         print(f"wrote {args.out}")

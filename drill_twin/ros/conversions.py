@@ -51,6 +51,7 @@ CLOCK_TOPIC: tuple[str, type] = ("/clock", Clock)
 #: vibration/state key -> the keys accepted from the vibration metrics dict (contract name first, then aliases).
 VIBRATION_KEYS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("regime", ("regime",)),
+    ("settled", ("settled",)),
     ("stick_slip_severity", ("stick_slip_severity", "severity")),
     ("stick_time_fraction", ("stick_time_fraction", "stuck_fraction")),
     ("whirl", ("whirl",)),
