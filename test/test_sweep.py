@@ -1,17 +1,20 @@
-"""Sweeps: axes, the recommended window, local = dask cell by cell, partial maps, CLI errors."""
+"""Sweeps: axes, verdicts with evidence, settled verdicts (--settle auto), local = dask cell by cell, partial maps,
+the recommended window on real grids, CLI output and errors. The advisor on synthetic maps: test_advisor.py."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from drill_twin import advisor
 from drill_twin.cli import main
 from drill_twin.core import vibration as V
 from drill_twin.core.errors import ParameterError
-from drill_twin.core.params import Config
+from drill_twin.core.params import Config, rpm_to_rad_s
 from drill_twin.core.settings import replace_dotted
-from drill_twin.sweep import UNFINISHED, Axis, SweepResult, recommended_window, run_sweep
+from drill_twin.sweep import UNFINISHED, Axis, recommended_window, run_sweep, write_csv
 
 BASE = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 4000.0})
+STEADY = replace_dotted(BASE, {"sim.initial_state": "steady"})
 
 
 def test_axis_parsing_and_bare_keys():
@@ -22,23 +25,6 @@ def test_axis_parsing_and_bare_keys():
         Axis.parse("length_m=1:2:1", BASE)  # ambiguous: bha.length_m or pipe.length_m
     with pytest.raises(ParameterError):
         Axis.parse("drive.rotary_speed_rpm=20:10:5", BASE)
-
-
-def _synthetic(codes):
-    codes = np.array(codes)
-    ny, nx = codes.shape
-    return SweepResult(Axis("a", tuple(range(nx))), Axis("b", tuple(10 * j for j in range(ny))), codes,
-                       np.zeros(codes.shape + (V.N_OUT,)), np.zeros(codes.shape, dtype=int))
-
-
-def test_recommended_window_is_the_largest_normal_rectangle():
-    res = _synthetic([[1, 0, 0, 0, 1],
-                      [1, 0, 0, 0, 0],
-                      [0, 0, 0, 1, 0],
-                      [2, 0, 0, 2, 2]])
-    (x0, x1), (y0, y1), n = recommended_window(res)
-    assert n == 8 and (x0, x1) == (1, 2) and (y0, y1) == (0, 30)
-    assert recommended_window(_synthetic([[1, 2], [3, 1]])) is None
 
 
 def test_dask_local_cluster_equals_local_run():
@@ -73,3 +59,92 @@ def test_cli_bad_axis_exits_2(capsys):
     assert main(["sweep", "--x", "nosuch=1:2:1", "--y", "bit.wob_n=1:2:1", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "nosuch" in err
+
+
+# ---- issue 13: no verdict without evidence, settled verdicts, a window that drills ------------------------------
+
+def test_five_rpm_is_stick_slip_not_a_normal_window(tmp_path):
+    """5 rpm is below min_surface_speed_rad_s; the bit creeps (mean 0.035 rad/s) while the top drive turns."""
+    issue = Config()  # the issue's case: 65 deg, 5000 m, from rest
+    rest = run_sweep(issue, Axis("drive.rotary_speed_rpm", (5.0,)), Axis("bit.wob_n", (4000.0, 80000.0)), 60.0, 20.0)
+    m = rest.metrics[:, 0]
+    assert (rest.regime == 1).all() and (m[:, V.OUT_STUCK_FRACTION] == 1.0).all()
+    assert (m[:, V.OUT_EVALUATED_S] == 0.0).all() and rest.settled.all() and recommended_window(rest) is None
+    x, y = Axis.parse("rotary_speed_rpm=5,100,150", STEADY), Axis.parse("bit.wob_n=10000,40000", STEADY)
+    res = run_sweep(STEADY, x, y, duration_s=60.0, settle_s=20.0)
+    five = res.metrics[:, 0]
+    assert (res.regime[:, 0] == 1).all() and (five[:, V.OUT_STUCK_FRACTION] > 0.5).all()
+    assert (five[:, V.OUT_EVALUATED_S] == 0.0).all() and (five[:, V.OUT_TURNING_S] > 19.0).all()
+    assert (res.regime[:, 1:] == 0).all() and res.settled.all()
+    win = recommended_window(res)
+    assert win.x == (100.0, 150.0) and win.y == (10000.0, 40000.0)
+    write_csv(res, tmp_path / "m.csv")
+    text = (tmp_path / "m.csv").read_text()
+    assert "nan" not in text and text.splitlines()[1].startswith("5,10000,stick_slip,true,stick_slip,steady,")
+
+
+def test_a_stopped_top_drive_is_not_evaluated():
+    x, y = Axis.parse("rotary_speed_rpm=0,120", STEADY), Axis.parse("bit.wob_n=20000", STEADY)
+    res = run_sweep(STEADY, x, y, duration_s=45.0, settle_s=2.0)
+    assert V.REGIMES[res.regime[0, 0]] == "not_evaluated" and res.regime[0, 1] == 0
+    assert res.metrics[0, 0, V.OUT_TURNING_S] == 0.0
+    assert not advisor.drills(res)[0, 0]
+
+
+def test_unsettled_cell_is_not_recommended_and_settle_auto_runs_it_until_it_settles():
+    # from steady rotation, 50 rpm at 120 kN is still turning into stick-slip: normal in (20, 40] s, not later
+    x, y = Axis.parse("rotary_speed_rpm=50,65", STEADY), Axis.parse("bit.wob_n=80000,120000", STEADY)
+    fixed = run_sweep(STEADY, x, y, duration_s=60.0, settle_s=20.0)
+    assert not fixed.settled[1, 0] and fixed.settled.sum() == 3
+    assert not advisor.drills(fixed)[1, 0]
+    auto = run_sweep(STEADY, x, y, duration_s=60.0, settle_s=20.0, max_duration_s=300.0)
+    assert auto.settled.all() and auto.duration_s[1, 0] == 120.0
+    assert (auto.duration_s[[0, 0, 1], [0, 1, 1]] == 60.0).all()
+    # a cell run again gives exactly what one run of that length gives
+    once = run_sweep(STEADY, Axis("drive.rotary_speed_rpm", (50.0,)), Axis("bit.wob_n", (120000.0,)), 120.0, 20.0)
+    np.testing.assert_array_equal(once.metrics[0, 0], auto.metrics[1, 0])
+    capped = run_sweep(STEADY, x, y, duration_s=60.0, settle_s=20.0, max_duration_s=70.0)
+    assert capped.duration_s[1, 0] == 70.0
+    with pytest.raises(ParameterError, match="max_duration_s"):
+        run_sweep(STEADY, x, y, duration_s=60.0, max_duration_s=30.0)
+
+
+def test_property_random_small_grids_every_window_cell_drills():
+    """On random small grids, from either start, every cell of the recommended window is normal, settled and
+    has a finite mean bit speed of at least half the rotary speed."""
+    rng = np.random.default_rng(2013)
+    windows = 0
+    for trial in range(6):
+        start = ("rest", "steady")[trial % 2]
+        base = replace_dotted(BASE, {"sim.initial_state": start,
+                                     "pipe.friction_coeff": float(rng.uniform(0.15, 0.45))})
+        rpm = np.sort(rng.choice(np.arange(5.0, 205.0, 5.0), size=int(rng.integers(2, 5)), replace=False))
+        wob = np.sort(rng.choice(np.arange(5e3, 165e3, 5e3), size=int(rng.integers(2, 4)), replace=False))
+        res = run_sweep(base, Axis("drive.rotary_speed_rpm", tuple(rpm)), Axis("bit.wob_n", tuple(wob)), 60.0, 20.0)
+        win = recommended_window(res)
+        if win is None:
+            continue
+        windows += 1
+        (i0, i1), (j0, j1) = win.cols, win.rows
+        assert i1 > i0 and j1 > j0  # a rectangle, never a line
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                m = res.metrics[j, i]
+                assert res.regime[j, i] == 0 and m[V.OUT_SETTLED] == 1.0 and res.status[j, i] == 0
+                assert np.isfinite(m[V.OUT_BIT_MEAN]) and m[V.OUT_BIT_MEAN] >= 0.5 * rpm_to_rad_s(rpm[i])
+    assert windows >= 2  # the property was exercised (the steady starts have normal regions)
+
+
+def test_cli_summary_names_the_start_and_holds_no_nan(tmp_path, capsys):
+    out = tmp_path / "m.csv"
+    assert main(["sweep", "--set", "well.survey=", "--set", "pipe.torque_loss_n_m=4000", "--set",
+                 "sim.initial_state=steady", "--x", "rotary_speed_rpm=5,80,120", "--y", "bit.wob_n=10000,40000",
+                 "--duration", "60", "--settle", "auto", "--max-duration", "120", "--no-progress",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "nan" not in text and "sim.initial_state = steady" in text
+    assert "recommended window (4 normal settled cells, from steady): drive.rotary_speed_rpm 80 .. 120" in text
+    assert "nan" not in out.read_text()
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "--x", "rotary_speed_rpm=5,10", "--y", "bit.wob_n=1:2:1", "--settle", "soon"])
+    assert exc.value.code == 2 and "'soon': expected seconds (e.g. 20) or 'auto'" in capsys.readouterr().err

@@ -32,9 +32,14 @@ AUTO_SETTLE_S = 20.0  # seconds ignored at the start of each cell with --settle 
 
 def _settle(text: str):
     """``--settle``: seconds (a float) or ``auto``."""
+    import argparse
+
     if text.strip().lower() == "auto":
         return "auto"
-    return float(text)  # argparse turns the ValueError into "invalid _settle value" (exit 2)
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected seconds (e.g. 20) or 'auto'") from None
 
 
 def run(args) -> int:

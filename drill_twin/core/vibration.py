@@ -221,8 +221,9 @@ def vib_update(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x
     Bit-speed statistics (min, max, mean) use only samples with ``surface_speed_rad_s >=
     min_surface_speed_rad_s``. The stuck test (bit slower than min(stick_speed_rad_s, stall_fraction * surface))
     uses every sample with the top drive turning (surface at or above min_turning_speed_rad_s or the gate). When
-    the window slides, the regime of the window that just ended is kept (O(n_blocks) once per block). A contact onset (``in_contact`` False -> True) after at least
-    ``impact_min_separation_s`` out of contact counts one impact, on the low side if ``y_m < 0``.
+    the window slides, the regime of the window that just ended is kept (O(n_blocks) once per block). A contact
+    onset (``in_contact`` False -> True) after at least ``impact_min_separation_s`` out of contact counts one
+    impact, on the low side if ``y_m < 0``.
     """
     # one sum is non-finite iff some input is NaN/inf (or the sum overflows, which no physical input does)
     if not math.isfinite(t_s + dt_s + bit_speed_rad_s + surface_speed_rad_s + x_m + y_m + vx_m_s + vy_m_s

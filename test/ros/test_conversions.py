@@ -79,9 +79,9 @@ def test_fields_map_the_snapshot(snap):
     assert (st.name, st.hardware_id, st.level, st.message) == ("drill_twin: vibration", "wellX",
                                                                DiagnosticStatus.OK, "normal")
     values = kv(msgs["vibration/state"])
-    assert list(values) == ["regime", "stick_slip_severity", "stick_time_fraction", "whirl", "whirl_rate_rad_s",
-                            "low_side_impacts_per_min", "high_side_impacts_per_min", "normal_force_n",
-                            "friction_force_n", "in_contact"]
+    assert list(values) == ["regime", "settled", "stick_slip_severity", "stick_time_fraction", "whirl",
+                            "whirl_rate_rad_s", "low_side_impacts_per_min", "high_side_impacts_per_min",
+                            "normal_force_n", "friction_force_n", "in_contact"]
     assert float(values["stick_slip_severity"]) == 0.25 and float(values["high_side_impacts_per_min"]) == 2.0
     assert float(values["normal_force_n"]) == pytest.approx(o[R.O_FN])
     assert values["in_contact"] in ("true", "false")
