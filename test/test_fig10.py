@@ -11,7 +11,8 @@ import numpy as np
 
 from drill_twin.config_io import load_config
 from drill_twin.core import vibration as V
-from drill_twin.sweep import Axis, run_sweep
+from drill_twin import advisor
+from drill_twin.sweep import Axis, recommended_window, run_sweep
 
 RPM = "drive.rotary_speed_rpm=20,40,60,150"
 
@@ -38,6 +39,9 @@ def test_from_rest_no_normal_cell_divergence():
     res = sweep("bit.wob_n=20000,40000", "rest", "drive.rotary_speed_rpm=40,55,70")
     assert not (res.regime == 0).any()
     assert np.isin(res.regime, STICK).all()
+    # so the advisor recommends nothing from rest, and says which start it ran from
+    assert recommended_window(res) is None and advisor.no_window_reason(res) == "no normal cell"
+    assert res.initial_state == "rest" and "sim.initial_state = rest" in advisor.summary_lines(res)[0]
 
 
 def test_stick_slip_takes_over_at_low_rpm():
