@@ -9,11 +9,12 @@ from drill_twin import advisor
 from drill_twin.cli import main
 from drill_twin.core import vibration as V
 from drill_twin.core.errors import ParameterError
-from drill_twin.core.params import Config, rpm_to_rad_s
+from drill_twin.core.params import SEED_MODEL, Config, rpm_to_rad_s
 from drill_twin.core.settings import replace_dotted
 from drill_twin.sweep import UNFINISHED, Axis, recommended_window, run_sweep, write_csv
 
-BASE = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 4000.0})
+# the seed's lumped model on a straight hole with a fixed T_z: fast, and the cells below are known on it
+BASE = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 4000.0, **SEED_MODEL})
 STEADY = replace_dotted(BASE, {"sim.initial_state": "steady"})
 
 
@@ -65,7 +66,7 @@ def test_cli_bad_axis_exits_2(capsys):
 
 def test_five_rpm_is_stick_slip_not_a_normal_window(tmp_path):
     """5 rpm is below min_surface_speed_rad_s; the bit creeps (mean 0.035 rad/s) while the top drive turns."""
-    issue = Config()  # the issue's case: 65 deg, 5000 m, from rest
+    issue = Config()  # the issue's case: the default well (65 deg, 5000 m) and string model, from rest
     rest = run_sweep(issue, Axis("drive.rotary_speed_rpm", (5.0,)), Axis("bit.wob_n", (4000.0, 80000.0)), 60.0, 20.0)
     m = rest.metrics[:, 0]
     assert (rest.regime == 1).all() and (m[:, V.OUT_STUCK_FRACTION] == 1.0).all()
@@ -138,13 +139,25 @@ def test_property_random_small_grids_every_window_cell_drills():
 def test_cli_summary_names_the_start_and_holds_no_nan(tmp_path, capsys):
     out = tmp_path / "m.csv"
     assert main(["sweep", "--set", "well.survey=", "--set", "pipe.torque_loss_n_m=4000", "--set",
-                 "sim.initial_state=steady", "--x", "rotary_speed_rpm=5,80,120", "--y", "bit.wob_n=10000,40000",
+                 "string.model=lumped", "--set", "bha.lateral_load=paper", "--set", "sim.initial_state=steady",
+                 "--x", "rotary_speed_rpm=5,80,120", "--y", "bit.wob_n=10000,40000",
                  "--duration", "60", "--settle", "auto", "--max-duration", "120", "--no-progress",
                  "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "nan" not in text and "sim.initial_state = steady" in text
+    assert "nan" not in text and "sim.initial_state = steady (string.model = lumped)" in text
     assert "recommended window (4 normal settled cells, from steady): drive.rotary_speed_rpm 80 .. 120" in text
     assert "nan" not in out.read_text()
     with pytest.raises(SystemExit) as exc:
         main(["sweep", "--x", "rotary_speed_rpm=5,10", "--y", "bit.wob_n=1:2:1", "--settle", "soon"])
     assert exc.value.code == 2 and "'soon': expected seconds (e.g. 20) or 'auto'" in capsys.readouterr().err
+
+
+def test_each_start_is_named_off_bottom_included(tmp_path):
+    base = replace_dotted(BASE, {"sim.initial_state": "off_bottom"})
+    res = run_sweep(base, Axis("drive.rotary_speed_rpm", (80.0, 120.0)), Axis("bit.wob_n", (20000.0,)), 60.0, 30.0,
+                    max_duration_s=120.0)
+    assert res.initial_state == "off_bottom" and res.string_model == "lumped"
+    write_csv(res, tmp_path / "m.csv")
+    rows = (tmp_path / "m.csv").read_text().splitlines()[1:]
+    assert all(",off_bottom,lumped," in r for r in rows)
+    assert "sim.initial_state = off_bottom" in advisor.summary_lines(res)[0]
