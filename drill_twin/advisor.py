@@ -154,6 +154,11 @@ def summary_lines(result) -> list[str]:
     d = result.duration_s[result.regime != UNFINISHED]
     if d.size and d.min() != d.max():
         lines.append(f"simulated {d.min():g} .. {d.max():g} s per cell (run until settled)")
+    short = getattr(result, "min_settled_s", 0.0)
+    if d.size and d.max() < short:
+        lines.append(f"note: {d.max():g} s per cell cannot give a settled verdict: that needs two windows after the "
+                     f"settle time and the start of drilling, {short:g} s here (--duration {short:g}, or --settle "
+                     "auto)")
     win = recommended_window(result)
     xk, yk = result.x.key, result.y.key
     if win is None:

@@ -26,6 +26,7 @@ from .core.batch import DEFAULT_CHUNK, run_batch
 from .core.errors import ParameterError
 from .core.params import Config, validate
 from .core.settings import flatten, replace_dotted
+from .core.simulator import procedure_end_s
 
 
 
@@ -81,6 +82,7 @@ class SweepResult:
     duration_s: np.ndarray | None = None  # simulated seconds per cell (0 where unfinished)
     initial_state: str = "rest"  # the start every cell was run from (sim.initial_state)
     string_model: str = "lumped"  # string.model of the cells
+    min_settled_s: float = 0.0  # shortest run after which a cell's verdict can be settled (min_settled_duration)
 
     def __post_init__(self):
         if self.duration_s is None:
@@ -117,6 +119,17 @@ def grid_configs(base: Config, x: Axis, y: Axis, extra: dict | None = None) -> l
     return out
 
 
+def drilling_start_s(cfg: Config) -> float:
+    """Time [s] from which the estimators see drilling: the end of the off_bottom start, else 0."""
+    return procedure_end_s(cfg.sim) if cfg.sim.initial_state == "off_bottom" else 0.0
+
+
+def min_settled_duration(cfg: Config, settle_s: float) -> float:
+    """Shortest run [s] whose verdict can be settled: two windows after the settle time or the start of drilling
+    (the estimators restart at both), e.g. 65 s for the off_bottom start's 25 s and 20-s windows."""
+    return max(settle_s, drilling_start_s(cfg)) + 2.0 * cfg.vibration.window_s
+
+
 def next_duration(duration_s: float, window_s: float, max_duration_s: float) -> float:
     """The next run length of a cell that has not settled: twice as long, at least one window more, capped."""
     return min(max_duration_s, duration_s + max(window_s, duration_s))
@@ -127,6 +140,8 @@ def _run_chunk(args, progress=None):
 
     Returns (metrics (n, N_OUT), status (n,), simulated seconds (n,))."""
     cfgs, duration_s, settle_s, max_duration_s = args
+    if max_duration_s is not None:  # no point in a first run too short to settle
+        duration_s = min(max_duration_s, max(duration_s, min_settled_duration(cfgs[0], settle_s)))
     res = run_batch(cfgs, duration_s, settle_s, progress=progress)
     metrics, status = res.metrics, res.status
     ran = np.full(len(cfgs), float(duration_s))
@@ -182,7 +197,8 @@ def run_sweep(base: Config, x: Axis, y: Axis, duration_s: float, settle_s: float
     regime = np.where(done, np.nan_to_num(metrics[:, V.OUT_REGIME], nan=UNFINISHED), UNFINISHED).astype(int)
     shape = (len(y.values), len(x.values))
     return SweepResult(x, y, regime.reshape(shape), metrics.reshape(shape + (V.N_OUT,)), status.reshape(shape),
-                       np.where(done, ran, 0.0).reshape(shape), cfgs[0].sim.initial_state, string_model(cfgs[0]))
+                       np.where(done, ran, 0.0).reshape(shape), cfgs[0].sim.initial_state, string_model(cfgs[0]),
+                       min_settled_duration(cfgs[0], settle_s))
 
 
 def _run_processes(tasks, workers, collect) -> None:
@@ -225,4 +241,4 @@ def plot_map(result: SweepResult, path, title: str = "") -> None:
 
 
 __all__ = ["Axis", "SweepResult", "run_sweep", "recommended_window", "write_csv", "plot_map", "grid_configs",
-           "next_duration", "string_model", "UNFINISHED"]
+           "next_duration", "string_model", "min_settled_duration", "drilling_start_s", "UNFINISHED"]

@@ -13,8 +13,9 @@ from drill_twin.core.params import SEED_MODEL, Config, rpm_to_rad_s
 from drill_twin.core.settings import replace_dotted
 from drill_twin.sweep import UNFINISHED, Axis, recommended_window, run_sweep, write_csv
 
-# the seed's lumped model on a straight hole with a fixed T_z: fast, and the cells below are known on it
-BASE = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 4000.0, **SEED_MODEL})
+# the seed's lumped model on a straight hole with a fixed T_z, from rest: fast, and the cells below are known on it
+BASE = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 4000.0, "sim.initial_state": "rest",
+                                 **SEED_MODEL})
 STEADY = replace_dotted(BASE, {"sim.initial_state": "steady"})
 
 
@@ -66,7 +67,8 @@ def test_cli_bad_axis_exits_2(capsys):
 
 def test_five_rpm_is_stick_slip_not_a_normal_window(tmp_path):
     """5 rpm is below min_surface_speed_rad_s; the bit creeps (mean 0.035 rad/s) while the top drive turns."""
-    issue = Config()  # the issue's case: the default well (65 deg, 5000 m) and string model, from rest
+    # the issue's case: the default well (65 deg, 5000 m) and string model, from rest
+    issue = replace_dotted(Config(), {"sim.initial_state": "rest"})
     rest = run_sweep(issue, Axis("drive.rotary_speed_rpm", (5.0,)), Axis("bit.wob_n", (4000.0, 80000.0)), 60.0, 20.0)
     m = rest.metrics[:, 0]
     assert (rest.regime == 1).all() and (m[:, V.OUT_STUCK_FRACTION] == 1.0).all()
@@ -154,10 +156,16 @@ def test_cli_summary_names_the_start_and_holds_no_nan(tmp_path, capsys):
 
 def test_each_start_is_named_off_bottom_included(tmp_path):
     base = replace_dotted(BASE, {"sim.initial_state": "off_bottom"})
-    res = run_sweep(base, Axis("drive.rotary_speed_rpm", (80.0, 120.0)), Axis("bit.wob_n", (20000.0,)), 60.0, 30.0,
-                    max_duration_s=120.0)
-    assert res.initial_state == "off_bottom" and res.string_model == "lumped"
-    write_csv(res, tmp_path / "m.csv")
+    x, y = Axis("drive.rotary_speed_rpm", (80.0, 120.0)), Axis("bit.wob_n", (20000.0,))
+    # the estimators restart when drilling begins (25 s): 60 s leave less than two windows, and the summary says so
+    short = run_sweep(base, x, y, 60.0, 20.0)
+    assert not short.settled.any() and short.min_settled_s == 65.0
+    lines = advisor.summary_lines(short)
+    assert "sim.initial_state = off_bottom" in lines[0] and any(line.startswith("note: 60 s") for line in lines)
+    auto = run_sweep(base, x, y, 60.0, 20.0, max_duration_s=120.0)  # the first run is long enough to settle
+    assert auto.initial_state == "off_bottom" and auto.string_model == "lumped"
+    assert (auto.duration_s >= 65.0).all() and auto.settled.all()
+    write_csv(auto, tmp_path / "m.csv")
     rows = (tmp_path / "m.csv").read_text().splitlines()[1:]
     assert all(",off_bottom,lumped," in r for r in rows)
-    assert "sim.initial_state = off_bottom" in advisor.summary_lines(res)[0]
+    assert not any(line.startswith("note:") for line in advisor.summary_lines(auto))
