@@ -72,7 +72,7 @@ def status_line(twin) -> str:
     f = twin.engine.last_frame()
     s, m = f.snapshot, f.metrics
     sev = metric(m, "stick_slip_severity")
-    sev_text = f"{sev:4.2f}" if isinstance(sev, float) else str(sev)
+    sev_text = f"{sev:4.2f}" if isinstance(sev, float) and math.isfinite(sev) else " n/a"
     state = "FAULT" if f.fault else ("paused" if twin.engine.paused else str(metric(m, "regime")))
     return (f"t {f.t_s:9.1f} s | top drive {_rpm(s['w_td_rad_s']):6.1f} rpm | bit {_rpm(s['w_rad_s']):6.1f} rpm"
             f" | {state:<19} | severity {sev_text} | RTF {twin.loop_window.get('rtf', 0.0):4.2f}")

@@ -71,13 +71,18 @@ def _num(v: float) -> str:
     return f"{v:.3f}" if math.isfinite(v) else "n/a"
 
 
+def _pct(v: float) -> str:
+    """A fraction as a percentage, or 'n/a' when it was not evaluated."""
+    return f"{100 * v:.1f} %" if math.isfinite(v) else "n/a"
+
+
 def _print_summary(result, out) -> None:
     s = result.summary()
     print(f"well {result.config.well.name}: {len(result.t)} samples over {result.t[-1] if len(result.t) else 0:.2f} s")
     print(f"regime: {s['regime']} ({'settled' if s['settled'] else 'not settled'}: previous window "
           f"{s['previous_regime']}; stick-slip severity "
           f"{_num(s['stick_slip_severity'] if s['window_evaluated_s'] > 0 else math.nan)}, "
-          f"stuck {100 * s['stick_time_fraction']:.1f} % of the window, whirl {s['whirl']})")
+          f"stuck {_pct(s['stick_time_fraction'])} of the window, whirl {s['whirl']})")
     print(f"wall impacts per minute: low side {s['low_side_impacts_per_min']:.1f}, "
           f"high side {s['high_side_impacts_per_min']:.1f}")
     print(f"bit speed [rad/s]: mean {_num(s['bit_speed_mean_rad_s'])}, range "

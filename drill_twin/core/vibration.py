@@ -327,7 +327,9 @@ def metrics_to_dict(out: np.ndarray) -> dict:
     return {
         "regime": REGIMES[regime], "regime_code": regime, "settled": bool(out[OUT_SETTLED]),
         "previous_regime": REGIMES[prev] if prev >= 0 else "n/a",
-        "severity": float(out[OUT_SEVERITY]), "stuck_fraction": float(out[OUT_STUCK_FRACTION]),
+        # not evaluated is not zero: NaN here, 'n/a' on the topic and in the summaries
+        "severity": float(out[OUT_SEVERITY]) if out[OUT_EVALUATED_S] > 0.0 else math.nan,
+        "stuck_fraction": float(out[OUT_STUCK_FRACTION]) if out[OUT_TURNING_S] > 0.0 else math.nan,
         "bit_speed_min_rad_s": float(out[OUT_BIT_MIN]), "bit_speed_max_rad_s": float(out[OUT_BIT_MAX]),
         "bit_speed_mean_rad_s": float(out[OUT_BIT_MEAN]),
         "whirl": WHIRL_LABELS[whirl], "whirl_code": whirl, "whirl_rate_rad_s": float(out[OUT_WHIRL_RATE]),
