@@ -2,7 +2,8 @@
 
 Every verb registers itself with ``register(subparsers)``; heavy imports (rclpy, matplotlib) happen inside the verb,
 so ``drill-twin simulate`` or ``torque-drag`` work without ROS. Input errors exit with code 2 and one line on
-stderr that names the value and the expected range; Ctrl-C exits with 130.
+stderr that names the value and the expected range (so do file errors such as a full disk); Ctrl-C exits with 130.
+The guarantees of each verb (exit codes, overwrite policy, atomic outputs) are listed in docs/CLI.md.
 """
 from __future__ import annotations
 
@@ -42,11 +43,19 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except DrillTwinError as exc:
-        print(f"drill-twin {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return _fail(args.command, str(exc))
+    except OSError as exc:  # e.g. the disk filled up while writing an output (already checked to be writable)
+        where = f"{exc.filename}: " if exc.filename else ""
+        return _fail(args.command, f"{where}{exc.strerror or exc}")
     except KeyboardInterrupt:
         print(f"drill-twin {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _fail(command: str, message: str) -> int:
+    """Print ``message`` as one line on stderr; return exit code 2."""
+    print(f"drill-twin {command}: error: {' '.join(message.split())}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

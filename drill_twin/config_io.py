@@ -68,9 +68,15 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
     """Read a YAML file (default: the shipped default.yaml), apply dotted ``overrides`` and validate."""
     p = Path(path) if path is not None else default_config_path()
     try:
-        text = p.read_text()
+        raw = p.read_bytes()
     except OSError as exc:
         raise ParameterError("--config", str(p), "a readable YAML file", exc.strerror or str(exc)) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise ParameterError("--config", str(p), "a UTF-8 YAML file",
+                             f"byte {exc.start} on line {line} is not UTF-8") from None
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -1,26 +1,82 @@
 """Offline runs of the twin: step a Simulator faster than real time and sample it at the output rate.
 
-Shared by ``drill-twin simulate``, the figure scripts and the tests. No ROS here; the MCAP sink (if any) is a
-callable that receives each sample.
+Shared by ``drill-twin simulate``, the figure scripts and the tests. No ROS here; the sinks (MCAP, CSV) are
+callables that receive each sample as it is taken, so a long run streams to its files.
+
+Memory is bounded by the work, not by the requested duration: the summary comes from running statistics, and the
+sample arrays of :class:`OfflineResult` are kept only as far as asked (``keep``): every sample up to
+:data:`KEEP_BYTES` of arrays, beyond that every k-th sample (``result.stride = k``), or none at all.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+import math
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from .core import rotor as R
 from .core.errors import ParameterError
-from .core.params import Config
+from .core.params import Config, SimParams
+from .core.settings import check_value, spec_of
 from .core.simulator import Simulator, Snapshot
 
 Sink = Callable[[Snapshot, dict], None]
 
+#: Largest size [bytes] of the kept sample arrays (t, states, outputs); longer runs keep every k-th sample.
+KEEP_BYTES = 32 * 2**20
+
+
+def state_names(n_state: int) -> tuple[str, ...]:
+    """Column names of a state vector of ``n_state`` entries: rotor.STATE_NAMES, then the string's 2N entries."""
+    base = R.STATE_NAMES[:n_state]
+    n_string = max(0, n_state - len(R.STATE_NAMES)) // 2
+    extra = n_state - len(base) - 2 * n_string
+    return (base + tuple(f"string_theta_{i}_rad" for i in range(n_string))
+            + tuple(f"string_w_{i}_rad_s" for i in range(n_string)) + tuple(f"state_{i}" for i in range(extra)))
+
+
+@dataclass
+class RunningStats:
+    """Count, mean, min and max of a stream of floats (the whole-run bit-speed statistics)."""
+
+    n: int = 0
+    total: float = 0.0
+    lo: float = math.inf
+    hi: float = -math.inf
+
+    def add(self, value: float) -> None:
+        self.n += 1
+        self.total += value
+        self.lo = min(self.lo, value)
+        self.hi = max(self.hi, value)
+
+    @property
+    def mean(self) -> float:
+        return self.total / self.n if self.n else float("nan")
+
+    @property
+    def low(self) -> float:
+        return self.lo if self.n else float("nan")
+
+    @property
+    def high(self) -> float:
+        return self.hi if self.n else float("nan")
+
 
 @dataclass
 class OfflineResult:
-    """Samples at the output rate: t (n,) [s], states (n, 9), outputs (n, 13); final vibration metrics."""
+    """An offline run.
+
+    Attributes:
+        t (k,) [s], states (k, n_state), outputs (k, 13): the kept samples (all of them, every ``stride``-th one,
+            or none; see :func:`run_offline`'s ``keep``).
+        vibration: the final vibration metrics (last analysis window).
+        fault: the numerical fault that ended the run early, or "".
+        n_samples: samples taken (all of them, kept or not); t_end_s: time of the last one [s].
+        bit_speed: running statistics of the bit speed over every sample [rad/s].
+    """
 
     config: Config
     t: np.ndarray
@@ -28,22 +84,24 @@ class OfflineResult:
     outputs: np.ndarray
     vibration: dict
     fault: str = ""
+    n_samples: int = 0
+    t_end_s: float = 0.0
+    stride: int = 1
+    bit_speed: RunningStats = field(default_factory=RunningStats)
 
     def column(self, name: str) -> np.ndarray:
-        if name in R.STATE_NAMES:
-            return self.states[:, R.STATE_NAMES.index(name)]
-        return self.outputs[:, R.OUTPUT_NAMES.index(name)]
+        """One kept column by name (a state or output name of rotor, or a string entry of :func:`state_names`)."""
+        if name in R.OUTPUT_NAMES:
+            return self.outputs[:, R.OUTPUT_NAMES.index(name)]
+        return self.states[:, state_names(self.states.shape[1]).index(name)]
 
     def summary(self) -> dict:
-        w = self.column("w_rad_s")
-        v = self.vibration
+        v, w = self.vibration, self.bit_speed
         return {
             "regime": v["regime"], "stick_slip_severity": v["severity"], "stick_time_fraction": v["stuck_fraction"],
             "whirl": v["whirl"], "low_side_impacts_per_min": v["low_impacts_per_min"],
             "high_side_impacts_per_min": v["high_impacts_per_min"],
-            "bit_speed_mean_rad_s": float(w.mean()) if len(w) else float("nan"),
-            "bit_speed_min_rad_s": float(w.min()) if len(w) else float("nan"),
-            "bit_speed_max_rad_s": float(w.max()) if len(w) else float("nan"),
+            "bit_speed_mean_rad_s": w.mean, "bit_speed_min_rad_s": w.low, "bit_speed_max_rad_s": w.high,
             "window_bit_speed_mean_rad_s": v["bit_speed_mean_rad_s"],
             "window_bit_speed_min_rad_s": v["bit_speed_min_rad_s"],
             "window_bit_speed_max_rad_s": v["bit_speed_max_rad_s"],
@@ -61,32 +119,61 @@ def steps_per_sample(cfg: Config) -> int:
     return n
 
 
+def sample_count(cfg: Config, duration_s: float | None, name: str = "--duration") -> int:
+    """Output samples of a run of ``duration_s`` (default cfg.sim.duration_s), checked against the range of
+    ``sim.duration_s`` and against one output period."""
+    duration = cfg.sim.duration_s if duration_s is None else duration_s
+    spec = spec_of(next(f for f in dataclasses.fields(SimParams) if f.name == "duration_s"))
+    check_value(name, duration, spec)
+    n = int(round(float(duration) * cfg.sim.output_rate_hz))
+    if n < 1:
+        period = 1.0 / cfg.sim.output_rate_hz
+        raise ParameterError(name, duration, f"at least one output period, {period:g} s "
+                             f"(sim.output_rate_hz = {cfg.sim.output_rate_hz:g})",
+                             "the run is shorter than one output period")
+    return n
+
+
+def _stride(keep: bool | None, n: int, width: int) -> int:
+    """Keep every stride-th sample (0: none)."""
+    if keep is False:
+        return 0
+    rows = max(1, KEEP_BYTES // (8 * width))
+    return 1 if keep is True or n <= rows else math.ceil(n / rows)
+
+
 def run_offline(cfg: Config, duration_s: float | None = None, sink: Sink | None = None,
-                progress: Callable[[int], None] | None = None, sim: Simulator | None = None) -> OfflineResult:
+                progress: Callable[[int], None] | None = None, sim: Simulator | None = None,
+                keep: bool | None = None) -> OfflineResult:
     """Simulate ``duration_s`` (default cfg.sim.duration_s) and sample every output period.
 
     ``sink(snapshot, vibration_metrics)`` receives each sample (e.g. an MCAP writer); ``progress(n)`` is told how
     many samples were taken since its last call. A numerical fault ends the run early (``result.fault``).
+    ``keep``: None keeps every sample while the arrays stay under :data:`KEEP_BYTES` and every k-th sample beyond
+    (``result.stride``); True keeps every sample whatever the size; False keeps none. The summary covers every
+    sample either way.
     """
     sim = sim or Simulator(cfg)
     every = steps_per_sample(cfg)
-    duration = cfg.sim.duration_s if duration_s is None else float(duration_s)
-    if not np.isfinite(duration) or duration <= 0:
-        raise ParameterError("--duration", duration_s, "a finite value > 0 s")
-    n = int(round(duration * cfg.sim.output_rate_hz))
-    t = np.empty(n)
-    states = np.empty((n, R.N_STATE))
-    outs = np.empty((n, R.N_OUT))
-    done = 0
+    n = sample_count(cfg, duration_s)
+    n_state = len(sim.snapshot().state)
+    stride = _stride(keep, n, 1 + n_state + R.N_OUT)
+    rows = 0 if stride == 0 else math.ceil(n / stride)
+    t, states, outs = np.empty(rows), np.empty((rows, n_state)), np.empty((rows, R.N_OUT))
+    w_index = R.STATE_NAMES.index("w_rad_s")
+    stats, done, kept, t_end = RunningStats(), 0, 0, 0.0
     for i in range(n):
-        res = sim.step(every)
-        if not res.ok:
+        if not sim.step(every).ok:
             break
         snap = sim.snapshot()
-        t[i], states[i], outs[i] = snap.t_s, snap.state, snap.outputs
+        stats.add(float(snap.state[w_index]))
+        if stride and i % stride == 0 and kept < rows:
+            t[kept], states[kept], outs[kept] = snap.t_s, snap.state, snap.outputs
+            kept += 1
         if sink is not None:
             sink(snap, sim.vibration())
-        done = i + 1
+        done, t_end = i + 1, snap.t_s
         if progress is not None and (i % 100 == 99 or i == n - 1):
             progress(100 if i % 100 == 99 else (i % 100) + 1)
-    return OfflineResult(cfg, t[:done], states[:done], outs[:done], sim.vibration(), sim.fault)
+    return OfflineResult(cfg, t[:kept], states[:kept], outs[:kept], sim.vibration(), sim.fault, n_samples=done,
+                         t_end_s=t_end, stride=max(stride, 1), bit_speed=stats)

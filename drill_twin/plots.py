@@ -15,15 +15,29 @@ def _plt():
     return plt
 
 
-def simulation_figures(result, out_dir: Path, tag: str = "") -> list[Path]:
+#: The figures of :func:`simulation_figures`, in order: file name ``{well or tag}_{kind}.png``.
+SIMULATION_FIGURES = ("phase", "torsion", "orbit", "bit_speed")
+
+
+def simulation_figure_names(cfg, tag: str = "") -> list[str]:
+    """File names that :func:`simulation_figures` writes into its directory (to check them before a run)."""
+    name = tag or cfg.well.name
+    return [f"{name}_{kind}.png" for kind in SIMULATION_FIGURES]
+
+
+def simulation_figures(result, out_dir: Path, tag: str = "", paths: list[Path] | None = None) -> list[Path]:
     """Phase portraits x-x', y-y' (Fig. 5), twist vs bit speed (Fig. 6), x-y path in the clearance (Fig. 7), bit
-    speed against time (Figs 8-9). Returns the written paths."""
+    speed against time (Figs 8-9). Returns the written paths.
+
+    ``paths``: write the figures to these files instead (in the order of :data:`SIMULATION_FIGURES`; PNG whatever
+    the name), e.g. the temporary files of :class:`drill_twin.outputs.Outputs`.
+    """
     plt = _plt()
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     col = result.column
     delta = (result.config.well.hole_diameter_m - result.config.bha.collar_od_m) / 2.0
-    name = tag or result.config.well.name
+    targets = iter(paths if paths is not None else
+                   [out_dir / n for n in simulation_figure_names(result.config, tag)])
     paths = []
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
@@ -34,13 +48,13 @@ def simulation_figures(result, out_dir: Path, tag: str = "") -> list[Path]:
     for a in ax:
         a.axvline(-delta * 1e3, color="k", ls="--", lw=0.8)
         a.axvline(delta * 1e3, color="k", ls="--", lw=0.8)
-    paths.append(_save(fig, out_dir / f"{name}_phase.png"))
+    paths.append(_save(fig, next(targets)))
 
     fig, ax = plt.subplots(figsize=(5, 4))
     twist = col("phi_rad") - col("theta_td_rad")
     ax.plot(twist, col("w_rad_s"), lw=0.5)
     ax.set(xlabel="phi - theta_td [rad]", ylabel="bit speed [rad/s]", title="torsion")
-    paths.append(_save(fig, out_dir / f"{name}_torsion.png"))
+    paths.append(_save(fig, next(targets)))
 
     fig, ax = plt.subplots(figsize=(5, 5))
     th = np.linspace(0, 2 * np.pi, 200)
@@ -48,14 +62,14 @@ def simulation_figures(result, out_dir: Path, tag: str = "") -> list[Path]:
     ax.plot(col("x_m") * 1e3, col("y_m") * 1e3, lw=0.5, label="BHA centre")
     ax.set(xlabel="x [mm]", ylabel="y [mm] (high side up)", title="BHA path", aspect="equal")
     ax.legend(loc="upper right", fontsize=8)
-    paths.append(_save(fig, out_dir / f"{name}_orbit.png"))
+    paths.append(_save(fig, next(targets)))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     ax.plot(result.t, col("w_rad_s"), lw=0.6, label="bit")
     ax.plot(result.t, col("w_td_rad_s"), lw=0.8, ls="--", label="top drive")
     ax.set(xlabel="t [s]", ylabel="angular velocity [rad/s]", title="bit speed")
     ax.legend(fontsize=8)
-    paths.append(_save(fig, out_dir / f"{name}_bit_speed.png"))
+    paths.append(_save(fig, next(targets)))
     return paths
 
 
@@ -73,7 +87,7 @@ def bit_speed_comparison(results: dict[str, object], path: Path, title: str) -> 
 def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format="png")
     import matplotlib.pyplot as plt
 
     plt.close(fig)

@@ -1,9 +1,17 @@
-"""``drill-twin simulate``: an offline run of the twin, faster than real time, to MCAP / CSV / plots."""
+"""``drill-twin simulate``: an offline run of the twin, faster than real time, to MCAP / CSV / plots.
+
+Outputs (``--out``, ``--csv``, ``--plots``) are checked before the run (see :mod:`drill_twin.outputs`): an existing
+file is refused unless ``--force``, an input is never an output, and each file is written under a temporary name in
+its directory and renamed when the run has succeeded, so a failed run leaves nothing. MCAP and CSV are streamed:
+memory does not grow with ``--duration``.
+"""
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
+
+from ..outputs import Outputs
 
 
 def add_config_args(p: argparse.ArgumentParser) -> None:
@@ -11,6 +19,11 @@ def add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, default=None, help="YAML config / ROS params file (default: shipped)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a setting, e.g. --set bit.wob_n=90000 (repeatable)")
+
+
+def add_force_arg(p: argparse.ArgumentParser) -> None:
+    """--force, shared by the verbs that write files."""
+    p.add_argument("--force", action="store_true", help="replace output files that exist (never an input)")
 
 
 def register(sub) -> None:
@@ -21,6 +34,7 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, default=None, help="write the topic contract to this MCAP file")
     p.add_argument("--csv", type=Path, default=None, help="write the sampled state and outputs as CSV")
     p.add_argument("--plots", type=Path, default=None, help="write PNG figures to this directory")
+    add_force_arg(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -31,43 +45,99 @@ def load(args):
     return load_config(args.config, parse_set(args.set))
 
 
+def config_inputs(args, cfg) -> list:
+    """The files a run reads: --config and the survey file (outputs must not be any of them)."""
+    from ..core.trajectory import resolve_well
+
+    inputs = [args.config]
+    try:
+        inputs.append(resolve_well(cfg.well.survey))
+    except Exception:  # noqa: BLE001 - 'auto' or a name: no file of the user's to protect
+        pass
+    return inputs
+
+
 def run(args) -> int:
     from tqdm import tqdm
 
-    from ..offline import run_offline
+    from ..offline import run_offline, sample_count
 
     cfg = load(args)
-    duration = cfg.sim.duration_s if args.duration is None else args.duration
-    total = int(round(duration * cfg.sim.output_rate_hz))
-    writer = _mcap_sink(args.out, cfg) if args.out else None
-    bar = tqdm(total=total, unit="sample", disable=args.no_progress or not sys.stderr.isatty(),
-               desc="simulate", file=sys.stderr)
-    try:
-        result = run_offline(cfg, duration, sink=writer, progress=bar.update)
-    finally:
-        bar.close()
-        if writer is not None:
-            writer.close()
-    _print_summary(result, args.out)
-    if args.csv:
-        _write_csv(result, args.csv)
-    if args.plots:
-        from ..plots import simulation_figures
+    total = sample_count(cfg, args.duration)
+    with Outputs(args.force, config_inputs(args, cfg)) as outputs:
+        sinks = _sinks(args, cfg, outputs)
+        figures = _figure_paths(args, cfg, outputs) if args.plots else []
+        bar = tqdm(total=total, unit="sample", disable=args.no_progress or not sys.stderr.isatty(),
+                   desc="simulate", file=sys.stderr)
+        try:
+            result = run_offline(cfg, args.duration, sink=_fan_out(sinks) if sinks else None,
+                                 progress=bar.update, keep=None if figures else False)
+        finally:
+            bar.close()
+            for sink in sinks:
+                sink.close()
+        if figures:
+            from ..plots import simulation_figures
 
-        for path in simulation_figures(result, args.plots):
-            print(f"figure: {path}")
+            simulation_figures(result, args.plots, paths=[tmp for _, tmp in figures])
+    _print_summary(result)
+    for path in [args.out, args.csv] + [dest for dest, _ in figures]:
+        if path is not None:
+            print(f"wrote {path}")
     return 1 if result.fault else 0
 
 
-def _mcap_sink(path: Path, cfg):
-    from ..ros.offline_log import ContractLogWriter
+def _sinks(args, cfg, outputs: Outputs) -> list:
+    sinks = []
+    mcap_tmp = outputs.file("--out", args.out) if args.out else None
+    csv_tmp = outputs.file("--csv", args.csv) if args.csv else None
+    if mcap_tmp is not None:
+        from ..ros.offline_log import ContractLogWriter
 
-    return ContractLogWriter(path, cfg)
+        sinks.append(ContractLogWriter(mcap_tmp, cfg))
+    if csv_tmp is not None:
+        sinks.append(CsvSink(csv_tmp))
+    return sinks
 
 
-def _print_summary(result, out) -> None:
+def _figure_paths(args, cfg, outputs: Outputs) -> list[tuple[Path, Path]]:
+    from ..plots import simulation_figure_names
+
+    dests = [args.plots / name for name in simulation_figure_names(cfg)]
+    return [(dest, outputs.file("--plots", dest)) for dest in dests]
+
+
+def _fan_out(sinks):
+    def sink(snap, metrics):
+        for s in sinks:
+            s(snap, metrics)
+    return sink
+
+
+class CsvSink:
+    """Streams samples to a CSV file: ``t_s``, the state entries, the rotor outputs; one row per sample."""
+
+    def __init__(self, path: Path) -> None:
+        self._fh = open(path, "w", encoding="utf-8", newline="")
+        self._header = False
+
+    def __call__(self, snap, metrics: dict) -> None:
+        from ..core import rotor as R
+        from ..offline import state_names
+
+        if not self._header:
+            self._fh.write(",".join(("t_s",) + state_names(len(snap.state)) + R.OUTPUT_NAMES) + "\n")
+            self._header = True
+        values = [snap.t_s, *snap.state.tolist(), *snap.outputs.tolist()]
+        self._fh.write(",".join(f"{v:.9g}" for v in values) + "\n")
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def _print_summary(result) -> None:
     s = result.summary()
-    print(f"well {result.config.well.name}: {len(result.t)} samples over {result.t[-1] if len(result.t) else 0:.2f} s")
+    print(f"well {result.config.well.name}: {result.n_samples} samples over {result.t_end_s:.2f} s")
     print(f"regime: {s['regime']}  (stick-slip severity {s['stick_slip_severity']:.3f}, "
           f"stuck {100 * s['stick_time_fraction']:.1f} % of the window, whirl {s['whirl']})")
     print(f"wall impacts per minute: low side {s['low_side_impacts_per_min']:.1f}, "
@@ -78,17 +148,3 @@ def _print_summary(result, out) -> None:
           f"{s['window_bit_speed_max_rad_s']:.3f}")
     if result.fault:
         print(f"NUMERICAL FAULT: {result.fault}")
-    if out:
-        print(f"wrote {out}")
-
-
-def _write_csv(result, path: Path) -> None:
-    import numpy as np
-
-    from ..core import rotor as R
-
-    header = ",".join(("t_s",) + R.STATE_NAMES + R.OUTPUT_NAMES)
-    data = np.column_stack([result.t, result.states, result.outputs])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.9g")
-    print(f"wrote {path}")
