@@ -6,7 +6,8 @@ Every file a command writes goes through :class:`Outputs`, *before* the work sta
   directory, ``/dev/full``, a FIFO) is refused even with ``force``;
 - a path that is one of the command's inputs (``--config``, the survey, the log being read) is refused, and so are
   two outputs on one path;
-- a temporary file is created at once in the destination's directory (so an unwritable place such as ``/sys`` is an
+- a temporary file (same suffix, so that writers that go by the suffix still do) is created at once in the
+  destination's directory (so an unwritable place such as ``/sys`` is an
   error before any work is done); the command writes there, and :meth:`Outputs.commit` renames it onto the path
   (``os.replace``, atomic on POSIX). Without ``force`` the rename refuses a file that appeared meanwhile.
 - if the command fails or is interrupted, :meth:`Outputs.discard` removes the temporary files (and directories that
@@ -74,7 +75,7 @@ class Outputs:
         self.check(option, dest)
         directory = self._directory(option, dest.parent if str(dest.parent) else Path("."))
         try:
-            fd, name = tempfile.mkstemp(dir=directory, prefix=f".{dest.name}.", suffix=".partial")
+            fd, name = tempfile.mkstemp(dir=directory, prefix=f".{dest.name}.", suffix=f".partial{dest.suffix}")
         except OSError as exc:
             self._cleanup_dirs()
             raise ParameterError(option, str(dest), "a path in a writable directory",
@@ -83,6 +84,16 @@ class Outputs:
         os.chmod(name, 0o666 & ~_umask())
         self._pending.append(_Pending(option, dest, Path(name)))
         return Path(name)
+
+    def figure(self, option: str, path: str | os.PathLike[str]) -> Path:
+        """:meth:`file` for a matplotlib figure: the suffix must name a format matplotlib writes (``.png``...)."""
+        from matplotlib.backend_bases import FigureCanvasBase
+
+        formats = FigureCanvasBase.get_supported_filetypes()
+        suffix = Path(path).suffix.lower().lstrip(".")
+        if suffix not in formats:
+            raise ParameterError(option, str(path), "a figure file name ending in ." + ", .".join(sorted(formats)))
+        return self.file(option, path)
 
     def check(self, option: str, dest: Path) -> None:
         """The checks of :meth:`file` that need no writing (exists, not regular, input, duplicate)."""

@@ -44,14 +44,36 @@ class Axis:
                 if not (step > 0 and stop >= start and math.isfinite(start + stop + step)):
                     raise ValueError
                 n = int(math.floor((stop - start) / step + 1e-9)) + 1
+                _check_axis_size(key, spec, n)  # before building anything
                 values = tuple(start + i * step for i in range(n))
             else:
+                _check_axis_size(key, spec, spec.count(",") + 1)
                 values = tuple(float(v) for v in spec.split(","))
+        except ParameterError:
+            raise
         except ValueError:
             raise ParameterError(key, spec, "start:stop:step with step > 0 and stop >= start, or v1,v2,...") from None
-        if len(values) > 2000:
-            raise ParameterError(key, spec, "at most 2000 values per axis")
+        if not all(math.isfinite(v) for v in values):
+            raise ParameterError(key, spec, "finite values")
         return Axis(key, values)
+
+
+#: Most values per axis, and most cells per grid (checked before any array or configuration is built).
+MAX_AXIS_VALUES = 2000
+MAX_CELLS = 100_000
+
+
+def _check_axis_size(key: str, spec: str, n: int) -> None:
+    if n > MAX_AXIS_VALUES:
+        raise ParameterError(key, spec, f"at most {MAX_AXIS_VALUES} values per axis", f"this gives {n}")
+
+
+def check_grid_size(x: "Axis", y: "Axis") -> None:
+    """Refuse a grid of more than :data:`MAX_CELLS` cells."""
+    n = len(x.values) * len(y.values)
+    if n > MAX_CELLS:
+        raise ParameterError("grid", f"{len(x.values)} x {len(y.values)}", f"at most {MAX_CELLS} cells",
+                             f"this gives {n}")
 
 
 def resolve_key(key: str, base: Config) -> str:
@@ -261,4 +283,4 @@ def _edges(v: np.ndarray) -> np.ndarray:
     return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
 
 
-__all__ = ["Axis", "SweepResult", "run_sweep", "recommended_window", "write_csv", "plot_map", "grid_configs"]
+__all__ = ["Axis", "MAX_AXIS_VALUES", "MAX_CELLS", "check_grid_size", "SweepResult", "run_sweep", "recommended_window", "write_csv", "plot_map", "grid_configs"]

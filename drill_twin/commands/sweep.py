@@ -1,10 +1,19 @@
-"""``drill-twin sweep``: an operating-envelope map (Fig. 10) over any two numeric settings."""
+"""``drill-twin sweep``: an operating-envelope map (Fig. 10) over any two numeric settings.
+
+Everything that can be checked is checked before the first cell runs: the axes and the grid size
+(:data:`drill_twin.sweep.MAX_CELLS`), the durations, the output files (``--out``, ``--plot``: see
+:mod:`drill_twin.outputs`) and the connection to a ``--dask`` scheduler (``--dask-timeout``).
+"""
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
-from .simulate import add_config_args
+from .simulate import add_config_args, add_force_arg, config_inputs
+
+#: Default seconds to wait for a --dask scheduler before giving up.
+DASK_TIMEOUT_S = 10.0
 
 
 def register(sub) -> None:
@@ -18,8 +27,11 @@ def register(sub) -> None:
                    help="seconds ignored by the classifier at the start of each cell (default 20)")
     p.add_argument("--workers", type=int, default=0, help="local processes (default: numba threads in one process)")
     p.add_argument("--dask", default=None, metavar="SCHEDULER_ADDRESS", help="run on a dask.distributed cluster")
+    p.add_argument("--dask-timeout", type=float, default=DASK_TIMEOUT_S, metavar="S",
+                   help="seconds to wait for the --dask scheduler to answer (default %(default)s)")
     p.add_argument("--out", type=Path, default=None, help="CSV, one row per cell")
     p.add_argument("--plot", type=Path, default=None, help="PNG heat map of the bit states")
+    add_force_arg(p)
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
 
@@ -27,22 +39,75 @@ def register(sub) -> None:
 def run(args) -> int:
     from tqdm import tqdm
 
-    from ..sweep import Axis, plot_map, recommended_window, run_sweep, write_csv
+    from ..outputs import Outputs
+    from ..sweep import Axis, check_grid_size, run_sweep
     from .simulate import load
 
     base = load(args)
     x, y = Axis.parse(args.x, base), Axis.parse(args.y, base)
-    steps = int(round(args.duration / base.sim.dt_s))
-    total = len(x.values) * len(y.values) * steps
-    bar = tqdm(total=total, unit="step", unit_scale=True, desc="sweep", file=sys.stderr,
-               disable=args.no_progress or not sys.stderr.isatty())
-    try:
-        result = run_sweep(base, x, y, args.duration, args.settle, workers=args.workers, dask_address=args.dask,
-                           progress=bar.update)
-    finally:
-        bar.close()
+    check_grid_size(x, y)
+    _check_times(args, base)
+    with Outputs(args.force, config_inputs(args, base)) as outputs:
+        csv_tmp = outputs.file("--out", args.out) if args.out else None
+        png_tmp = outputs.figure("--plot", args.plot) if args.plot else None
+        client = _dask_client(args.dask, args.dask_timeout) if args.dask else None
+        steps = int(round(args.duration / base.sim.dt_s))
+        bar = tqdm(total=len(x.values) * len(y.values) * steps, unit="step", unit_scale=True, desc="sweep",
+                   file=sys.stderr, disable=args.no_progress or not sys.stderr.isatty())
+        try:
+            result = run_sweep(base, x, y, args.duration, args.settle, workers=args.workers, client=client,
+                               progress=bar.update)
+        finally:
+            bar.close()
+            if client is not None:
+                client.close()
+        _report(result, x, y)
+        _write(result, csv_tmp, png_tmp)
+    for path in (args.out, args.plot):
+        if path is not None:
+            print(f"wrote {path}")
     unfinished = int((result.regime < 0).sum())
-    counts = {}
+    if unfinished:
+        print(f"interrupted: {unfinished} cells unfinished (marked 'unfinished')")
+        return 130
+    return 0
+
+
+def _check_times(args, base) -> None:
+    from ..core.errors import ParameterError
+
+    if not (math.isfinite(args.duration) and base.sim.dt_s <= args.duration <= 1e6):
+        raise ParameterError("--duration", args.duration, f"a finite value in [{base.sim.dt_s:g}, 1e+06] s "
+                             "(at least one step of sim.dt_s)")
+    if not (math.isfinite(args.settle) and 0.0 <= args.settle < args.duration):
+        raise ParameterError("--settle", args.settle, f"a finite value in [0, --duration = {args.duration:g}) s")
+    if not 0 <= args.workers <= 1024:
+        raise ParameterError("--workers", args.workers, "an integer in [0, 1024]")
+    if not (math.isfinite(args.dask_timeout) and 0.0 < args.dask_timeout <= 3600.0):
+        raise ParameterError("--dask-timeout", args.dask_timeout, "a finite value in (0, 3600] s")
+
+
+def _dask_client(address: str, timeout_s: float):
+    """A client of the scheduler at ``address``, or a one-line error after ``timeout_s``."""
+    from ..core.errors import ParameterError
+
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ParameterError("--dask", address, "an install with dask.distributed (pip install "
+                             "'drill_twin[dask]')") from None
+    try:
+        return Client(address, timeout=timeout_s)
+    except (OSError, ValueError, TypeError) as exc:
+        raise ParameterError("--dask", address, "the address of a running dask scheduler, e.g. "
+                             "tcp://10.0.0.5:8786", f"no answer within --dask-timeout = {timeout_s:g} s: "
+                             f"{exc}") from None
+
+
+def _report(result, x, y) -> None:
+    from ..sweep import recommended_window
+
+    counts: dict[str, int] = {}
     for _, _, label, _, _ in result.rows():
         counts[label] = counts.get(label, 0) + 1
     print(f"{result.n_cells} cells: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
@@ -52,14 +117,12 @@ def run(args) -> int:
     else:
         (x0, x1), (y0, y1), n = win
         print(f"recommended window ({n} normal cells): {x.key} {x0:g} .. {x1:g}, {y.key} {y0:g} .. {y1:g}")
-    if args.out:
-        write_csv(result, args.out)
-        print(f"wrote {args.out}")
-    if args.plot:
-        args.plot.parent.mkdir(parents=True, exist_ok=True)
-        plot_map(result, args.plot)
-        print(f"wrote {args.plot}")
-    if unfinished:
-        print(f"interrupted: {unfinished} cells unfinished (marked 'unfinished')")
-        return 130
-    return 0
+
+
+def _write(result, csv_tmp, png_tmp) -> None:
+    from ..sweep import plot_map, write_csv
+
+    if csv_tmp is not None:
+        write_csv(result, csv_tmp)
+    if png_tmp is not None:
+        plot_map(result, png_tmp)

@@ -2,7 +2,8 @@
 
 Prints surface torque, bit torque, the torque loss T_z and the hookload of every well; optionally writes the
 profiles (CSV, units in the column names) and plots torque and tension against MD (PNG, one figure for all wells).
-Input errors print one line ``drill-twin torque-drag: error: ...`` on stderr and return exit code 2.
+Input errors print one line ``drill-twin torque-drag: error: ...`` on stderr and return exit code 2. Output files
+are checked before the work and written atomically (:mod:`drill_twin.outputs`): an existing file needs ``--force``.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pathlib import Path
 from drill_twin.core.errors import ParameterError
 from drill_twin.core.torque_drag import MODELS, TorqueDragResult, torque_drag
 from drill_twin.core.trajectory import Survey, resolve_well
+from drill_twin.outputs import Outputs
 
 PROG = "drill-twin torque-drag"
 #: argument of torque_drag() -> the option that sets it, so that errors name what the user typed
@@ -41,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--mud-density-kg-m3", type=float, default=1296.0, help="mud density [kg/m^3] (default 1296)")
     p.add_argument("--out", type=Path, metavar="CSV", help="write the profiles along MD to this CSV file")
     p.add_argument("--plot", type=Path, metavar="PNG", help="plot torque and tension against MD to this PNG file")
+    p.add_argument("--force", action="store_true", help="replace --out / --plot files that exist (never an input)")
     p.set_defaults(func=run)
     return p
 
@@ -48,13 +51,17 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Evaluate every well; 0 on success, 2 on an input or file error (one line on stderr)."""
     try:
-        results = [(name, _evaluate(path, args)) for name, path in _wells(args.well)]
-        for name, result in results:
-            print(_summary(name, result, args))
-        if args.out is not None:
-            _write_csv(args.out, results)
-        if args.plot is not None:
-            _plot(args.plot, results, args)
+        wells = _wells(args.well)
+        with Outputs(args.force, [path for _, path in wells]) as outputs:
+            csv_tmp = outputs.file("--out", args.out) if args.out is not None else None
+            png_tmp = outputs.figure("--plot", args.plot) if args.plot is not None else None
+            results = [(name, _evaluate(path, args)) for name, path in wells]
+            for name, result in results:
+                print(_summary(name, result, args))
+            if csv_tmp is not None:
+                _write_csv(csv_tmp, results)
+            if png_tmp is not None:
+                _plot(png_tmp, results, args)
     except ParameterError as exc:
         return _fail(_message(exc))
     except OSError as exc:

@@ -266,16 +266,17 @@ def _parse_csv(text: str, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
             continue
         cells = [c.strip() for c in line.split(",")]
         if header is None:
-            header = _parse_header(cells, f"{where} line {lineno}", line)
+            header = _parse_header(cells, f"{where} line {lineno}")
             continue
+        # The file's text is never quoted in an error (it may be any file, e.g. one with secrets): line and column.
         if len(cells) != len(header):
-            raise ParameterError(f"{where} line {lineno}", line,
+            raise ParameterError(f"{where} line {lineno}", f"{len(cells)} values",
                                  f"{len(header)} comma-separated values ({','.join(header)})")
         try:
             rows.append([float(c) for c in cells])
         except ValueError:
-            bad = next(c for c in cells if not _is_float(c))
-            raise ParameterError(f"{where} line {lineno} {header[cells.index(bad)]}", bad, "a number") from None
+            column = header[next(i for i, c in enumerate(cells) if not _is_float(c))]
+            raise ParameterError(f"{where} line {lineno} column {column}", "not a number", "a number") from None
         labels.append(f"{where} line {lineno}")
     if header is None:
         raise ParameterError(f"survey file {where}", "no header", "a header line md_m,inc_deg,azi_deg")
@@ -287,11 +288,11 @@ def _parse_csv(text: str, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return data[:, cols[0]], data[:, cols[1]], data[:, cols[2]], labels, md_col
 
 
-def _parse_header(cells: list[str], where: str, line: str) -> list[str]:
+def _parse_header(cells: list[str], where: str) -> list[str]:
     names = [c.lower() for c in cells]
     md_cols = [c for c in names if c in _MD_COLUMNS]
     if len(names) != 3 or len(md_cols) != 1 or sorted(set(names) - set(md_cols)) != ["azi_deg", "inc_deg"]:
-        raise ParameterError(f"{where} header", line,
+        raise ParameterError(f"{where} header", "unrecognised columns",
                              "the columns md_m,inc_deg,azi_deg (or md_ft instead of md_m), in any order")
     return names
 

@@ -139,8 +139,8 @@ def test_csv_round_trip_feet_comments_and_column_order(tmp_path):
     ("md_m,inc_deg,azi_deg,tvd_m\n0,0,0,0\n", r"line 1 header"),
     ("md_m,md_ft,inc_deg\n0,0,0\n", r"line 1 header"),
     ("md_m,inc_deg,azi_deg\n0,0,0\n", r"1 station\(s\)"),
-    ("md_m,inc_deg,azi_deg\n0,0,0\n100,5\n", r"line 3 = '100,5' .*3 comma-separated values"),
-    ("md_m,inc_deg,azi_deg\n0,0,0\n100,five,0\n", r"line 3 inc_deg = 'five' .*a number"),
+    ("md_m,inc_deg,azi_deg\n0,0,0\n100,5\n", r"line 3 = '2 values' .*3 comma-separated values"),
+    ("md_m,inc_deg,azi_deg\n0,0,0\n100,five,0\n", r"line 3 column inc_deg = 'not a number' .*a number"),
     ("# c\nmd_m,inc_deg,azi_deg\n0,0,0\n100,5,0\n200,200,0\n", r"line 5 inc_deg = 200.0 .*\[0, 180\]"),
     ("md_ft,inc_deg,azi_deg\n0,0,0\n100,5,0\n90,6,0\n", r"line 4 md_ft = 90.0 .*previous station's 100"),
 ])
@@ -150,6 +150,19 @@ def test_malformed_csv_names_file_and_line(tmp_path, text, match):
     with pytest.raises(ParameterError, match=match) as info:
         Survey.from_csv(path)
     assert "bad.csv" in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("text", [
+    "root:$y$j9T$SECRETHASH:19000:0:99999:7:::\n",  # e.g. well.survey=/etc/shadow
+    "md_m,inc_deg,azi_deg\n0,0,0\nSECRETHASH,1,2\n",
+    "md_m,inc_deg,azi_deg\n0,0,0\nSECRETHASH:1\n",
+])
+def test_error_never_quotes_the_file(tmp_path, text):
+    path = tmp_path / "shadow"
+    path.write_text(text)
+    with pytest.raises(ParameterError, match="shadow line [0-9]") as info:
+        Survey.from_csv(path)
+    assert "SECRETHASH" not in str(info.value)
 
 
 def test_non_utf8_file_is_a_parameter_error(tmp_path):
