@@ -1,7 +1,9 @@
-"""``drill-twin recover BROKEN FIXED``: rebuild a readable, indexed MCAP log from one whose writer was killed.
+"""``drill-twin recover BROKEN FIXED``: rebuild a readable, indexed MCAP log from a truncated or damaged one.
 
-Prints how many messages were kept. Bad input (missing, not MCAP, unwritable output) exits with 2 and one line on
-stderr. Needs no ROS.
+Keeps every intact chunk (a damaged one is dropped with a warning naming its byte offset; see
+:mod:`drill_twin.mcap_io.recover`) and prints how many messages were kept. Exit codes: 0 when messages were kept,
+1 when none could be (FIXED is then not written), 2 for bad input (missing, not MCAP, FIXED exists without
+``--force``, FIXED not a regular file or the input itself, unwritable). Needs no ROS.
 """
 from __future__ import annotations
 
@@ -15,11 +17,13 @@ from ..mcap_io import DEFAULT_CHUNK_SIZE, recover
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``recover`` subcommand."""
     parser = subparsers.add_parser(
-        "recover", help="rebuild a readable MCAP log from a truncated one",
-        description="Copy the intact prefix of an MCAP file that has no footer (its writer was killed before "
-                    "closing it) into a new, complete, indexed file. Messages after the last complete chunk are lost.")
-    parser.add_argument("broken", metavar="BROKEN", help="the truncated .mcap file (read only)")
-    parser.add_argument("fixed", metavar="FIXED", help="the .mcap file to write (replaced if it exists)")
+        "recover", help="rebuild a readable MCAP log from a truncated or damaged one",
+        description="Copy every intact record of an MCAP file (its writer was killed before closing it, or a chunk "
+                    "is damaged) into a new, complete, indexed file. Damaged chunks are dropped whole, with a "
+                    "warning; messages after the last complete record of a truncated file are lost.")
+    parser.add_argument("broken", metavar="BROKEN", help="the damaged .mcap file (read only)")
+    parser.add_argument("fixed", metavar="FIXED", help="the .mcap file to write (a new path, or --force)")
+    parser.add_argument("--force", action="store_true", help="replace FIXED if it is an existing regular file")
     parser.add_argument("--compression", choices=("none", "lz4", "zstd"), default="zstd",
                         help="chunk compression of FIXED (default: %(default)s)")
     parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="BYTES",
@@ -29,11 +33,18 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Recover ``args.broken`` into ``args.fixed``; return the exit code (0, or 2 for bad input)."""
+    """Recover ``args.broken`` into ``args.fixed``; return the exit code (0, 1 if nothing kept, 2 bad input)."""
     try:
-        report = recover(args.broken, args.fixed, compression=args.compression, chunk_size=args.chunk_size)
+        report = recover(args.broken, args.fixed, compression=args.compression, chunk_size=args.chunk_size,
+                         force=args.force)
     except DrillTwinError as exc:
-        print(f"drill-twin recover: error: {exc}", file=sys.stderr)
+        print(f"drill-twin recover: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    for problem in report.dropped_chunks:
+        print(f"drill-twin recover: warning: {args.broken}: dropped {problem}", file=sys.stderr)
+    if report.messages_kept == 0:
+        print(f"drill-twin recover: error: {args.broken}: no message could be recovered ({report.stop_reason}); "
+              f"{args.fixed} was not written", file=sys.stderr)
+        return 1
     print(report.summary_line())
     return 0

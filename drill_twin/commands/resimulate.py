@@ -1,6 +1,7 @@
 """``drill-twin resimulate``: re-run a log's configuration and setpoints and compare with its recorded states."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 
@@ -8,7 +9,8 @@ def register(sub) -> None:
     p = sub.add_parser("resimulate", help="re-run a log and report the deviation from its recorded states",
                        description="Logs as regression tests: exit 1 if the largest relative deviation exceeds "
                                    "the tolerance.")
-    p.add_argument("file", type=Path, help="an MCAP log written by drill-twin simulate or the recorder")
+    p.add_argument("file", type=Path, help="an MCAP log written by drill-twin simulate or the recorder (every CRC "
+                   "is checked first: a damaged file is exit 2)")
     p.add_argument("--tolerance", type=float, default=1e-9,
                    help="largest accepted deviation, relative to each quantity's recorded range (default 1e-9)")
     p.set_defaults(func=run)
@@ -16,13 +18,31 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..core.errors import ParameterError
-    from ..resimulate import resimulate, summary_lines
+    from ..resimulate import summary_lines
 
-    if not args.tolerance >= 0:
+    if not (args.tolerance >= 0 and math.isfinite(args.tolerance)):
         raise ParameterError("--tolerance", args.tolerance, "a finite value >= 0")
-    dev = resimulate(args.file)
+    from ..mcap_io import open_log
+
+    with open_log(args.file) as log:
+        log.check_intact()  # every CRC, before a single message is trusted: a damaged chunk names its offset
+    dev = _resimulate(args.file)
     for line in summary_lines(dev):
         print(line)
     ok = dev.max_relative <= args.tolerance
     print(f"{'PASS' if ok else 'FAIL'}: {dev.max_relative:.3e} {'<=' if ok else '>'} tolerance {args.tolerance:g}")
     return 0 if ok else 1
+
+
+def _resimulate(path: Path):
+    """:func:`drill_twin.resimulate.resimulate`, with a message that cannot be deserialized (a chunk without CRC
+    whose bytes were damaged, or a foreign type of the same name) reported as a file error, not a traceback."""
+    from rclpy._rclpy_pybind11 import RMWError
+
+    from ..mcap_io import CorruptMcapError
+    from ..resimulate import resimulate
+
+    try:
+        return resimulate(path)
+    except RMWError as exc:
+        raise CorruptMcapError(path, f"a message cannot be deserialized ({' '.join(str(exc).split())})") from None

@@ -17,6 +17,7 @@ from mcap.records import Channel
 from mcap.summary import Summary
 
 from .errors import CorruptMcapError, McapNotFoundError, NotMcapError, TruncatedMcapError
+from .integrity import IntegrityReport, verify
 from .writer import DRILL_TWIN_METADATA
 
 #: The 8 bytes every MCAP file starts and ends with.
@@ -83,13 +84,14 @@ class McapLog:
 
     Args:
         path: the ``.mcap`` file.
-        validate_crcs: check each chunk's CRC while reading messages (slower; catches bit rot).
+        validate_crcs: check each chunk's CRC while reading messages (on by default: a damaged chunk is an error,
+            never garbage). :meth:`verify` checks every CRC of the file up front.
 
     Raises:
         McapNotFoundError, NotMcapError, TruncatedMcapError, CorruptMcapError: see :func:`check_complete`.
     """
 
-    def __init__(self, path: str | os.PathLike[str], *, validate_crcs: bool = False) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, validate_crcs: bool = True) -> None:
         self.path = os.fspath(path)
         check_complete(self.path)
         self._file: IO[bytes] = open(self.path, "rb")
@@ -140,8 +142,20 @@ class McapLog:
                 yield LoggedMessage(channel.topic, schema.name if schema is not None else "", message.log_time,
                                     message.publish_time, message.data)
         except _DECODE_ERRORS as exc:
-            raise CorruptMcapError(self.path, f"a chunk cannot be decoded: {exc}",
+            report = self.verify()
+            where = f"; {report.problems[0]}" if report.problems else ""
+            raise CorruptMcapError(self.path, f"a chunk cannot be decoded: {exc}{where}",
                                    "the messages before it were read") from None
+
+    def verify(self) -> IntegrityReport:
+        """Check every CRC of the file (chunks, data section, summary); see :func:`.integrity.verify`."""
+        return verify(self.path)
+
+    def check_intact(self) -> None:
+        """Raise :class:`CorruptMcapError` (naming the byte offset) unless :meth:`verify` finds nothing."""
+        report = self.verify()
+        if not report.ok:
+            raise report.error()
 
     def metadata(self) -> list[tuple[str, dict[str, str]]]:
         """All metadata records, in file order, as (name, key/value pairs)."""
@@ -166,7 +180,7 @@ class McapLog:
         self.close()
 
 
-def open_log(path: str | os.PathLike[str], *, validate_crcs: bool = False) -> McapLog:
+def open_log(path: str | os.PathLike[str], *, validate_crcs: bool = True) -> McapLog:
     """Open a complete MCAP file for reading (see :class:`McapLog`)."""
     return McapLog(path, validate_crcs=validate_crcs)
 

@@ -79,7 +79,7 @@ class McapLogWriter:
         except OSError as exc:
             raise McapFileError(self.path, f"cannot create the file: {exc.strerror or exc}") from None
         try:
-            self._writer = Writer(self._file, chunk_size=chunk_size, compression=kind)
+            self._writer = Writer(self._file, chunk_size=chunk_size, compression=kind, enable_data_crcs=True)
             self._writer.start(profile=profile, library=_LIBRARY)
         except (McapError, OSError) as exc:  # e.g. lz4/zstandard not installed, disk full
             self._file.close()

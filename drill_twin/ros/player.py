@@ -5,6 +5,9 @@ file), creates one publisher per playable topic and republishes the bytes from a
 absolute deadlines: message *k* goes out at ``start + (log_time_k - log_time_first) / rate``. A message that is
 late is sent at once (nothing is dropped), so delays never accumulate.
 
+- Every CRC of the file is checked before anything is published (a damaged chunk is a
+  :class:`~drill_twin.mcap_io.CorruptMcapError` naming its byte offset), and a message whose log time lies outside
+  the file's own time range (its statistics record) is never published (counted in ``out_of_range``).
 - Types whose Python package is not installed are skipped, with one warning per type; the rest plays.
 - Publisher QoS follows the channel's ``offered_qos_profiles`` (integer enums of older bags or Jazzy strings), as
   rosbag2 adapts it: reliable only if every recorded publisher was, transient-local only if every one was,
@@ -112,6 +115,11 @@ class Player:
         self.settings = settings
         self._logger = node.get_logger()
         self._log: McapLog = open_log(settings.file)
+        try:
+            self._log.check_intact()  # every CRC before anything is published: a damaged chunk names its offset
+        except McapFileError:
+            self._log.close()
+            raise
         wanted = {t.strip() for t in settings.topics if t.strip()}
         self.skipped_types: dict[str, str] = {}
         self.published: dict[str, int] = {}
@@ -142,6 +150,8 @@ class Player:
             self._clock_msg = Clock()
         time_range = self._log.time_range_ns
         self._first_ns = time_range[0] if time_range else 0
+        self._last_ns = time_range[1] if time_range else 0
+        self.out_of_range = 0  # messages not published: log time outside the file's own time range
         self._start_ns = self._first_ns + round(settings.start_offset_s * 1e9)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -209,6 +219,9 @@ class Player:
         if not self._publishers:
             return
         for m in self._log.messages(self.topics, start_ns=base):
+            if not self._first_ns <= m.log_time_ns <= self._last_ns:
+                self._count_out_of_range(m)
+                continue
             due = t0 + (m.log_time_ns - base) / 1e9 / rate
             while True:
                 now = time.monotonic()
@@ -227,6 +240,14 @@ class Player:
             if self._stop.is_set():
                 return
 
+    def _count_out_of_range(self, m) -> None:
+        """A message stamped outside the statistics' [first, last] log time is damaged: never published."""
+        self.out_of_range += 1
+        if self.out_of_range == 1:
+            self._logger.warn(f"{self.settings.file}: not publishing messages whose log time lies outside the "
+                              f"file's time range [{self._first_ns}, {self._last_ns}] ns (first: {m.topic} at "
+                              f"{m.log_time_ns} ns); the file is damaged")
+
     def _publish_clock(self, t_ns: int) -> None:
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(max(int(t_ns), 0), 1_000_000_000)
         self._clock_pub.publish(self._clock_msg)
@@ -234,6 +255,8 @@ class Player:
     def summary_line(self) -> str:
         total = sum(self.published.values())
         skipped = f"; skipped types: {', '.join(sorted(self.skipped_types))}" if self.skipped_types else ""
+        if self.out_of_range:
+            skipped += f"; not published (log time outside the file's range): {self.out_of_range}"
         return (f"played {total} messages on {len(self.published)} topics from {self.settings.file} "
                 f"({self.loops} pass{'es' if self.loops != 1 else ''}, max lateness {self.max_late_s * 1e3:.1f} ms)"
                 f"{skipped}")
