@@ -185,8 +185,8 @@ def _copy_linear(src: IO[bytes], copier: "_Copier", size: int) -> tuple[str, int
         if offset + 9 + length > size:
             return "the file ends inside a record (the writer was killed while writing it)", offset
         body = src.read(length)
-        if opcode in (_OP_DATA_END, _OP_FOOTER):
-            return "footer", size
+        if opcode in (_OP_DATA_END, _OP_FOOTER):  # every message is here; the index after it was not usable
+            return "the summary or footer after the data section is missing or damaged (rebuilt)", offset
         _copy_record(opcode, head, body, offset, copier)
         offset += 9 + length
 

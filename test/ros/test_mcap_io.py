@@ -480,8 +480,12 @@ def test_every_cut_point_gives_a_clear_error_and_a_monotonic_recovery(tmp_path):
             with pytest.raises(McapFileError, match="nothing to recover"):
                 recover(broken, fixed)
             continue
+        fixed.unlink(missing_ok=True)
         kept = recover(broken, fixed).messages_kept
         assert kept % 10 == 0 and kept >= kept_before and kept >= 10 * sum(size <= cut for size in sizes), cut
+        if kept == 0:  # nothing kept: no output file at all
+            assert not fixed.exists(), cut
+            continue
         with open_log(fixed) as log:
             assert sum(1 for _ in log.messages()) == kept
         kept_before = kept
