@@ -80,6 +80,7 @@ def status_line(twin) -> str:
 
 def run(args) -> int:
     from ..config_io import load_config, parse_set
+    from ..core.errors import ParameterError
 
     cfg = load_config(args.config, parse_set(args.set))  # ParameterError: the CLI prints it, exit 2
     import rclpy
@@ -91,7 +92,7 @@ def run(args) -> int:
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    nodes, executor = [], MultiThreadedExecutor()
+    nodes, executor, rc = [], MultiThreadedExecutor(), 0
     try:
         from rclpy.parameter import Parameter
 
@@ -100,10 +101,13 @@ def run(args) -> int:
         twin = SimNode(cfg, namespace=args.namespace or None,
                        parameter_overrides=[Parameter("start_paused", value=bool(args.record))])
         nodes.append(twin)
-        resume = None
+        resume, recorder = None, None
         if args.record:
             recorder = _recorder(args.record, args.namespace, twin.context)
             nodes.append(recorder)
+            if recorder.recorder.failed:  # e.g. an unwritable path: one line, exit 2, nothing left running
+                raise ParameterError("--record", args.record, "a writable .mcap path or directory",
+                                     recorder.recorder.output.error)
             resume = _resume_when_recording(twin, recorder, args.namespace)
         for node in nodes:
             executor.add_node(node)
@@ -117,6 +121,11 @@ def run(args) -> int:
             executor.spin_once(timeout_sec=0.1)
             if resume is not None and resume():
                 resume = None
+            if recorder is not None and recorder.recorder.failed:
+                rc = 1  # writing failed while running: stop, and say so in the exit code
+                print(f"\ndrill-twin run: error: recording stopped: {recorder.recorder.output.error}",
+                      file=sys.stderr)
+                break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -128,4 +137,4 @@ def run(args) -> int:
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    return 0
+    return rc

@@ -18,7 +18,9 @@ Rules (docs/ROS.md):
 - Splitting (``max_file_size_mb``, ``max_duration_s``): ``BASE_0.mcap``, ``BASE_1.mcap``, … as rosbag2 names them;
   every file gets every known channel and is complete on its own.
 - Faults: a file that cannot be created or written logs one ERROR, recording stops, the node stays up; what was
-  flushed stays in the file.
+  flushed stays in the file. So that a supervisor sees it, the recorder then publishes an ERROR
+  ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` (at once and at every discovery poll) and
+  :attr:`Recorder.failed` is set: ``recorder_node`` and ``drill-twin run --record`` exit non-zero.
 """
 from __future__ import annotations
 
@@ -371,7 +373,8 @@ class Recorder:
         self._interval_s = settings.flush_interval_s
         self._next_flush = time.monotonic() + self._interval_s
         self._lock = threading.Lock()  # output rotation vs. callbacks of a multi-threaded executor
-        self.output = SplitOutput(resolve_output(settings.output), settings, self._logger.error)
+        self._diagnostics = None  # publisher, created on the first error only (no extra graph entity otherwise)
+        self.output = SplitOutput(resolve_output(settings.output), settings, self._on_error)
         if self.output.open_next():
             self._logger.info(f"recording into {self.output.files[-1]}")
 
@@ -391,9 +394,37 @@ class Recorder:
             return False
         return topic.startswith(self._prefix) or topic in GLOBAL_TOPICS
 
+    @property
+    def failed(self) -> bool:
+        """Whether a file could not be created or written (recording stopped; see the module docstring)."""
+        return bool(self.output.error)
+
+    def _on_error(self, reason: str) -> None:
+        self._logger.error(reason)
+        self.publish_diagnostics()
+
+    def publish_diagnostics(self) -> None:
+        """Publish the ERROR status on /diagnostics (nothing while recording works)."""
+        if not self.output.error:
+            return
+        try:
+            from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+            if self._diagnostics is None:
+                self._diagnostics = self._node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=f"{self._node.get_name()}: recording",
+                                      message=self.output.error[:1000], hardware_id="",
+                                      values=[KeyValue(key="output", value=str(self.settings.output))])
+            msg = DiagnosticArray(status=[status])
+            msg.header.stamp = self._clock.now().to_msg()
+            self._diagnostics.publish(msg)
+        except Exception as exc:  # noqa: BLE001 - e.g. the context is shutting down: the ERROR log remains
+            self._logger.warn(f"cannot publish the recording error on /diagnostics: {exc}")
+
     def discover(self) -> list[str]:
         """Subscribe to the selected topics that have publishers and are not recorded yet; return them."""
         if self.output.error:
+            self.publish_diagnostics()
             return []
         new = []
         for topic, types in self._node.get_topic_names_and_types():

@@ -76,6 +76,8 @@ def main(args=None) -> int:
     finally:
         if node is not None:
             node.destroy_node()
+            if node.report is not None and node.report.error:
+                rc = 1  # the recording failed (ERROR logged and on /diagnostics): a supervisor must see it
         rclpy.try_shutdown()
     return rc
 
