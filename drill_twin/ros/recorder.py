@@ -187,6 +187,7 @@ class Channel:
     written: int = 0
     dropped: int = 0
     ids: dict[int, int] = field(default_factory=dict)  # file index -> channel id in that file
+    subscribed_at: float = 0.0  # time.monotonic() of the subscription; 0 once the first message was logged
 
 
 @dataclass(frozen=True)
@@ -461,6 +462,7 @@ class Recorder:
         except MessageDefinitionError as exc:
             return self._ignore(topic, f"no message definition to write its schema: {exc}")
         qos = adapt_qos((o.qos_profile for o in offers), self.settings.queue_depth)
+        channel.subscribed_at = time.monotonic()
         self.channels[topic] = channel
         self._subscriptions[topic] = self._node.create_subscription(msg_type, topic, self._callback(channel), qos,
                                                                     raw=True)
@@ -479,6 +481,9 @@ class Recorder:
                 received = info.get("received_timestamp") or time.time_ns()
             with lock:
                 output.write(channel, cdr, received, published or received)
+            if channel.subscribed_at:  # make a late start of delivery visible (DDS after a SIGKILL: docs/CLI.md)
+                wait, channel.subscribed_at = time.monotonic() - channel.subscribed_at, 0.0
+                self._logger.info(f"first message on {topic} {wait:.2f} s after subscribing")
 
         def on_message(cdr: bytes, info: Any) -> None:
             record(cdr, info)

@@ -361,23 +361,30 @@ def start_recorder(tmp_path: Path, namespace: str, prefix: list[str] | None = No
 
 
 def test_disk_full_keeps_what_was_written(ros, tmp_path):
-    """A file-size limit (EFBIG, like ENOSPC) hits mid-run: ERROR, node stays up, the file holds what was flushed."""
+    """A file-size limit (EFBIG, like ENOSPC) hits mid-run: ERROR (log and /diagnostics), node stays up, the file
+    holds what was flushed, exit code 1 at shutdown."""
     path = tmp_path / "full.mcap"
     ns = unique_namespace("full")  # a killed recorder stays in the graph until its lease ends
     topics = {f"{ns}/drive/joint_states": JointState, f"{ns}/bha/lateral_position": PointStamped}
     proc = start_recorder(tmp_path, ns, ["prlimit", "--fsize=40000"], output=path, compression="none",
                           flush_interval_s=0.2)
     paced = PacedPublisher(ros.probe, topics, RATE_HZ, qos=SUBPROCESS_QOS)
+    diagnostics: list = []
+    sub = ros.probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
     try:
         assert paced.wait_matched(15.0), "recorder subprocess did not subscribe"
         paced.start(duration_s=2.5)
         paced.join()
         time.sleep(0.3)
         assert proc.poll() is None, "the recorder died on the write error"
+        errors = wait_until(lambda: [s for m in diagnostics for s in m.status
+                                     if s.level == s.ERROR and "File too large" in s.message], 10.0)
+        assert errors and errors[0].name.endswith("drill_twin_recorder: recording"), "no ERROR on /diagnostics"
     finally:
+        ros.destroy_subscription(sub)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=15)
-    assert proc.returncode == 0, err
+    assert proc.returncode == 1, err  # a recording that failed is a failed process, for a supervisor
     assert "[ERROR]" in err and f"cannot write {path}: File too large" in err
     assert "dropped after the error" in err
     fixed = tmp_path / "fixed.mcap"
