@@ -175,3 +175,23 @@ def test_recover_keeps_every_good_chunk_and_never_destroys(logs, tmp_path):
     nothing = drill_twin("recover", "trunc.mcap", "t.mcap", cwd=tmp_path)  # cut inside the first chunk
     assert_one_line_error(nothing, 1, "no message")
     assert not (tmp_path / "t.mcap").exists()
+
+
+def test_interrupted_run_leaves_no_partial_file(work):
+    """Ctrl-C while simulate streams its MCAP and CSV: exit 130, the temporary files are removed."""
+    import signal
+    import time
+
+    before = listing(work)
+    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID)}
+    proc = subprocess.Popen([str(CLI), "simulate", "--duration", "5000", "--out", "a.mcap", "--csv", "a.csv",
+                             "--no-progress"], cwd=work, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    deadline = time.monotonic() + 60
+    while not any(p.stat().st_size > 0 for p in work.glob(".a.csv.*")) and time.monotonic() < deadline:
+        time.sleep(0.05)  # until the run is streaming into its temporary files
+    assert list(work.glob(".a.mcap.*")), "the run did not start writing"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+    assert listing(work) == before
