@@ -291,6 +291,7 @@ def test_cli_bad_options_exit_2_naming_the_option(capsys, argv, match):
 
 
 def test_cli_unwritable_output_exits_2(tmp_path, capsys):
-    target = tmp_path / "missing_dir" / "p.csv"
+    (tmp_path / "a_file").write_text("")
+    target = tmp_path / "a_file" / "p.csv"  # its "directory" is a regular file: cannot be created or written
     assert _run(["--well", "vertical_5000", "--wob-n", "0", "--bit-torque-n-m", "0", "--out", str(target)]) == 2
-    assert "No such file or directory" in capsys.readouterr().err
+    assert "not a directory" in capsys.readouterr().err
