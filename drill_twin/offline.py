@@ -28,15 +28,6 @@ Sink = Callable[[Snapshot, dict], None]
 KEEP_BYTES = 32 * 2**20
 
 
-def state_names(n_state: int) -> tuple[str, ...]:
-    """Column names of a state vector of ``n_state`` entries: rotor.STATE_NAMES, then the string's 2N entries."""
-    base = R.STATE_NAMES[:n_state]
-    n_string = max(0, n_state - len(R.STATE_NAMES)) // 2
-    extra = n_state - len(base) - 2 * n_string
-    return (base + tuple(f"string_theta_{i}_rad" for i in range(n_string))
-            + tuple(f"string_w_{i}_rad_s" for i in range(n_string)) + tuple(f"state_{i}" for i in range(extra)))
-
-
 @dataclass
 class RunningStats:
     """Count, mean, min and max of a stream of floats (the whole-run bit-speed statistics)."""
@@ -70,8 +61,9 @@ class OfflineResult:
     """An offline run.
 
     Attributes:
-        t (k,) [s], states (k, n_state), outputs (k, 13): the kept samples (all of them, every ``stride``-th one,
-            or none; see :func:`run_offline`'s ``keep``).
+        t (k,) [s], states (k, 9), outputs (k, 13): the kept samples (all of them, every ``stride``-th one, or
+            none; see :func:`run_offline`'s ``keep``); states hold the BHA and drive entries (rotor.STATE_NAMES),
+            not the string's (those reach the sinks with every sample).
         vibration: the final vibration metrics (last analysis window).
         fault: the numerical fault that ended the run early, or "".
         n_samples: samples taken (all of them, kept or not); t_end_s: time of the last one [s].
@@ -90,10 +82,10 @@ class OfflineResult:
     bit_speed: RunningStats = field(default_factory=RunningStats)
 
     def column(self, name: str) -> np.ndarray:
-        """One kept column by name (a state or output name of rotor, or a string entry of :func:`state_names`)."""
-        if name in R.OUTPUT_NAMES:
-            return self.outputs[:, R.OUTPUT_NAMES.index(name)]
-        return self.states[:, state_names(self.states.shape[1]).index(name)]
+        """One kept column by name (rotor.STATE_NAMES or rotor.OUTPUT_NAMES)."""
+        if name in R.STATE_NAMES:
+            return self.states[:, R.STATE_NAMES.index(name)]
+        return self.outputs[:, R.OUTPUT_NAMES.index(name)]
 
     def summary(self) -> dict:
         v, w = self.vibration, self.bit_speed
@@ -156,10 +148,9 @@ def run_offline(cfg: Config, duration_s: float | None = None, sink: Sink | None 
     sim = sim or Simulator(cfg)
     every = steps_per_sample(cfg)
     n = sample_count(cfg, duration_s)
-    n_state = len(sim.snapshot().state)
-    stride = _stride(keep, n, 1 + n_state + R.N_OUT)
+    stride = _stride(keep, n, 1 + R.N_STATE + R.N_OUT)
     rows = 0 if stride == 0 else math.ceil(n / stride)
-    t, states, outs = np.empty(rows), np.empty((rows, n_state)), np.empty((rows, R.N_OUT))
+    t, states, outs = np.empty(rows), np.empty((rows, R.N_STATE)), np.empty((rows, R.N_OUT))
     w_index = R.STATE_NAMES.index("w_rad_s")
     stats, done, kept, t_end = RunningStats(), 0, 0, 0.0
     for i in range(n):
@@ -167,8 +158,8 @@ def run_offline(cfg: Config, duration_s: float | None = None, sink: Sink | None 
             break
         snap = sim.snapshot()
         stats.add(float(snap.state[w_index]))
-        if stride and i % stride == 0 and kept < rows:
-            t[kept], states[kept], outs[kept] = snap.t_s, snap.state, snap.outputs
+        if stride and i % stride == 0 and kept < rows:  # BHA and drive only (the string goes to the sinks)
+            t[kept], states[kept], outs[kept] = snap.t_s, snap.state[:R.N_STATE], snap.outputs
             kept += 1
         if sink is not None:
             sink(snap, sim.vibration())

@@ -206,14 +206,6 @@ def test_duration_outside_the_range_is_refused_before_allocating(duration, match
         offline.run_offline(_cfg(), duration)
 
 
-def test_state_names_follow_the_state_length():
-    assert offline.state_names(9)[-1] == "pi_integral_rad"
-    names = offline.state_names(9 + 2 * 3)
-    assert names[9:] == ("string_theta_0_rad", "string_theta_1_rad", "string_theta_2_rad", "string_w_0_rad_s",
-                         "string_w_1_rad_s", "string_w_2_rad_s")
-    assert len(set(names)) == len(names)
-
-
 def test_outputs_module_needs_no_rclpy():
     import subprocess
     import sys

@@ -115,7 +115,8 @@ def _fan_out(sinks):
 
 
 class CsvSink:
-    """Streams samples to a CSV file: ``t_s``, the state entries, the rotor outputs; one row per sample."""
+    """Streams samples to a CSV file: ``t_s``, the BHA and drive state (rotor.STATE_NAMES), the rotor outputs; one
+    row per sample (the distributed string's profile is in the MCAP, on string/joint_states)."""
 
     def __init__(self, path: Path) -> None:
         self._fh = open(path, "w", encoding="utf-8", newline="")
@@ -123,12 +124,11 @@ class CsvSink:
 
     def __call__(self, snap, metrics: dict) -> None:
         from ..core import rotor as R
-        from ..offline import state_names
 
         if not self._header:
-            self._fh.write(",".join(("t_s",) + state_names(len(snap.state)) + R.OUTPUT_NAMES) + "\n")
+            self._fh.write(",".join(("t_s",) + R.STATE_NAMES + R.OUTPUT_NAMES) + "\n")
             self._header = True
-        values = [snap.t_s, *snap.state.tolist(), *snap.outputs.tolist()]
+        values = [snap.t_s, *snap.state[:R.N_STATE].tolist(), *snap.outputs.tolist()]
         self._fh.write(",".join(f"{v:.9g}" for v in values) + "\n")
 
     def close(self) -> None:
