@@ -6,9 +6,9 @@ from drill_twin.core.settings import replace_dotted
 
 
 def make_config(**dotted) -> Config:
-    """Config() of the seed's lumped model (SEED_MODEL) with dotted-key overrides, e.g.
+    """Config() of the seed's lumped model (SEED_MODEL), from rest, with dotted-key overrides, e.g.
     make_config(**{"bit.wob_n": 3e4}); pass {"string.model": "distributed"} for the distributed string."""
-    base = {"well.survey": "", "pipe.torque_loss_n_m": 0.0, **SEED_MODEL}
+    base = {"well.survey": "", "pipe.torque_loss_n_m": 0.0, "sim.initial_state": "rest", **SEED_MODEL}
     base.update(dotted)
     return replace_dotted(Config(), base)
 
@@ -23,3 +23,17 @@ def conservative(**dotted) -> Config:
     return make_config(**base)
 
 
+
+
+def energy_drift(sim, energy, checks: int, steps_per_check: int) -> tuple[int, float]:
+    """Step ``sim`` ``checks`` times by ``steps_per_check``; return (wall impacts seen, largest |E - E0| / |E0|)
+    of ``energy(sim)``."""
+    e0 = energy(sim)
+    impacts, was_in, worst = 0, False, 0.0
+    for _ in range(checks):
+        assert sim.step(steps_per_check).ok
+        inside = sim.snapshot()["in_contact"] > 0
+        impacts += inside and not was_in
+        was_in = inside
+        worst = max(worst, abs(energy(sim) - e0) / abs(e0))
+    return impacts, worst

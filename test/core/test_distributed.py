@@ -19,7 +19,7 @@ from drill_twin.core.simulator import Simulator, off_bottom_commands, procedure_
 from drill_twin.core.torque_drag import torque_drag
 from drill_twin.offline import run_offline
 
-from core_helpers import conservative, make_config
+from core_helpers import conservative, energy_drift, make_config
 
 DIST = {"string.model": "distributed", "bha.lateral_load": "buoyed_modal"}
 WELLS = {25: "build_hold_25", 65: "build_hold_65"}
@@ -51,14 +51,7 @@ def test_energy_of_string_and_bha_conserved_with_wall_impacts():
     s[R.S_VX], s[R.S_VY], s[R.S_W] = 0.25, 0.15, 6.0
     s[R.N_STATE:R.N_STATE + 40] = np.linspace(2.0, 0.1, 40)  # a twisted string, released
     sim.set_state(s)
-    e0 = energy(sim)
-    impacts, was_in, worst = 0, False, 0.0
-    for _ in range(2000):  # 10 s, checked every 5 ms
-        assert sim.step(50).ok
-        inside = sim.snapshot()["in_contact"] > 0
-        impacts += inside and not was_in
-        was_in = inside
-        worst = max(worst, abs(energy(sim) - e0) / abs(e0))
+    impacts, worst = energy_drift(sim, energy, 2000, 50)  # 10 s, checked every 5 ms
     assert impacts >= 5, "the case must include wall impacts"
     assert worst <= 1e-6
 
@@ -156,7 +149,7 @@ def test_element_friction_sums_to_the_torque_drag_loss(model):
 
 
 def test_wob_change_recomputes_the_element_loads():
-    sim = Simulator(load_config())
+    sim = Simulator(load_config(overrides={"sim.initial_state": "rest"}))
     before = sim.snapshot().torque_loss_n_m
     sim.set_commands(wob_n=60e3)
     p = sim.kernel_arrays()[2]
@@ -212,7 +205,7 @@ def test_lumped_model_is_the_seed_model_unchanged():
 
 def _metrics(inc: int, rpm: float, n: int):
     cfg = load_config(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
-                                 "drive.rotary_speed_rpm": rpm, "string.elements": n})
+                                 "drive.rotary_speed_rpm": rpm, "string.elements": n, "sim.initial_state": "rest"})
     res = run_offline(cfg, 60.0)
     assert not res.fault
     last = res.t > 40.0
@@ -228,3 +221,20 @@ def test_default_element_count_is_converged(inc, rpm):
     assert t1 == pytest.approx(t2, rel=0.01)
     # and the distributed string drills these cases without sticking (the lumped model sticks 45 % / 25 %)
     assert v1["stuck_fraction"] == 0.0
+
+
+@pytest.mark.parametrize("mode", ["pi", "torque"])
+def test_drive_modes_act_on_the_top_element(mode):
+    cfg = load_config(overrides={"drive.mode": mode, "sim.initial_state": "steady"})
+    sim = Simulator(cfg)
+    if mode == "torque":  # hold the steady surface torque: the string keeps turning at the set speed
+        sim.set_commands(top_drive_torque_n_m=sim.snapshot()["surface_torque_n_m"])
+    omega = sim.targets[R.U_SPEED]
+    for _ in range(100):  # 10 s
+        assert sim.step(100).ok
+        snap = sim.snapshot()
+        assert abs(snap["motor_torque_n_m"]) <= cfg.drive.torque_limit_n_m + 1e-6
+    assert snap["w_td_rad_s"] == pytest.approx(omega, rel=0.01)
+    assert snap.element_speeds_rad_s[0] == pytest.approx(omega, rel=0.01)
+    spring0 = D.spring_torques(snap.state, sim.kernel_arrays()[2])[0]
+    assert snap["surface_torque_n_m"] == pytest.approx(spring0, rel=1e-12)  # the top spring loads the drive
