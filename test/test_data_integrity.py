@@ -182,7 +182,8 @@ def test_player_never_publishes_a_message_outside_the_file_time_range(tmp_path):
 # -- offline memory --------------------------------------------------------------------------------------------------
 
 def _cfg() -> Config:
-    return replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 5000.0})
+    return replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 5000.0,
+                                     "sim.initial_state": "rest"})  # drilling from t = 0: window metrics exist
 
 
 def test_summary_is_the_same_whether_samples_are_kept_or_not(monkeypatch):
