@@ -163,7 +163,7 @@ def _scan_data(f: IO[bytes], report: IntegrityReport, end: int) -> None:
                 expected = struct.unpack("<I", body[:4])[0]
                 if expected:
                     report.data_crc = "ok" if expected == crc else "mismatch"
-                    if expected != crc:
+                    if expected != crc and not report.bad_chunks:  # else it only repeats the bad chunk
                         report.problems.append(Problem(offset, "data section CRC mismatch (a record outside "
                                                                "the chunks is damaged)"))
             return
