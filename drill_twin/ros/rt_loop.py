@@ -219,7 +219,7 @@ class TwinEngine:
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.lock = threading.RLock()
         self.sim = Simulator(cfg)
-        self._target = self.sim.commands
+        self._target = self.sim.targets  # the setpoints (the applied inputs lag them during off_bottom)
         self._base_s = 0.0
         self._paused = False
         self._notify = notify or (lambda level, text: getattr(log, "warning" if level == "warn" else level)(text))

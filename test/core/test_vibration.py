@@ -111,7 +111,7 @@ def test_severity_is_finite_when_the_bit_is_stuck_or_backspins():
 def test_a_stopped_top_drive_gives_no_verdict():
     t = times(25.0)
     m = feed(t, 0.0, surf=0.0)  # a connection: nothing turns, so nothing torsional can be judged
-    assert m["evaluated_s"] == 0.0 and m["turning_s"] == 0.0 and m["stuck_fraction"] == 0.0
+    assert m["evaluated_s"] == 0.0 and m["turning_s"] == 0.0 and math.isnan(m["stuck_fraction"])  # not evaluated, not 0
     assert math.isnan(m["bit_speed_mean_rad_s"]) and m["regime"] == "not_evaluated"
     assert feed(t, 0.0, surf=0.9 * P.min_turning_speed_rad_s)["regime"] == "not_evaluated"
     # start-up: stopped for 10 s, then steady; only the steady part counts

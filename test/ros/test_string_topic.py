@@ -61,3 +61,18 @@ def test_engine_slew_limits_compose_with_the_off_bottom_start():
     assert max(seen[:150]) == 0.0  # off bottom for the first 1.5 s
     assert all(b >= a for a, b in zip(seen, seen[1:]))  # the WOB only rises
     assert seen[-1] == 30000.0 and e.targets[R.U_WOB] == 30000.0
+
+
+def test_engine_at_the_shipped_off_bottom_start_reaches_the_configured_setpoints():
+    from drill_twin.core import rotor as R
+    from drill_twin.core.params import rpm_to_rad_s
+    from drill_twin.ros.rt_loop import TwinEngine
+
+    cfg = twin_config(**{"sim.initial_state": "off_bottom", "sim.spinup_s": 1.0, "sim.off_bottom_s": 0.5,
+                         "sim.wob_ramp_s": 1.0})
+    e = TwinEngine(cfg)
+    assert e.targets[R.U_SPEED] == rpm_to_rad_s(cfg.drive.rotary_speed_rpm)  # not the first tick's ramp value
+    for _ in range(300):  # 3 s
+        e.advance(1)
+    assert e.applied[R.U_SPEED] == rpm_to_rad_s(cfg.drive.rotary_speed_rpm)
+    assert e.applied[R.U_WOB] == cfg.bit.wob_n
