@@ -4,11 +4,20 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# The real ROS 2 command line (ros2 run/topic/param/service/launch, colcon-bash): not on PyPI; CI machines and the
+# dev machines hold its wheels in ../shared/ros2cli (see its install.sh). Without the folder the CLI tests skip.
+ROS2CLI ?= $(abspath ../shared/ros2cli)
+ROS2CLI_STAMP := $(VENV)/.ros2cli-installed
+ifneq ($(wildcard $(ROS2CLI)/install.sh),)
+TEST_DEPS := $(STAMP) $(ROS2CLI_STAMP)
+else
+TEST_DEPS := $(STAMP)
+endif
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 
-.PHONY: venv run test bench config golden clean
+.PHONY: venv ros2cli run test bench config golden clean
 
 venv: $(STAMP)
 
@@ -18,12 +27,19 @@ $(STAMP): setup.py package.xml
 	$(PY) -m pip install -q -e '.[ros,dask,test]'
 	touch $(STAMP)
 
+## Add the ros2 command line to the venv (only where ../shared/ros2cli exists; re-run only when its wheels change).
+ros2cli: $(TEST_DEPS)
+
+$(ROS2CLI_STAMP): $(STAMP) $(wildcard $(ROS2CLI)/*.whl $(ROS2CLI)/install.sh)
+	bash $(ROS2CLI)/install.sh $(abspath $(VENV))
+	touch $(ROS2CLI_STAMP)
+
 ## Run the twin on the shipped default well: sim_node in real time (Ctrl-C to stop).
 run: $(STAMP)
 	$(VENV)/bin/drill-twin run --config config/default.yaml $(ARGS)
 
 ## Run the whole test suite.
-test: $(STAMP)
+test: $(TEST_DEPS)
 	$(PY) -m pytest -q $(PYTEST_ARGS)
 
 bench: $(STAMP)

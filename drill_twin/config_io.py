@@ -26,22 +26,11 @@ PARAMS_SECTION = "/**/drill_twin"
 
 
 def package_share() -> Path:
-    """The package's data directory: the source tree's root, or ``<prefix>/share/drill_twin`` when installed."""
-    src = Path(__file__).resolve().parent.parent
-    if (src / "config" / "default.yaml").is_file():
-        return src
-    import sys
+    """The package's data directory: the source tree's root, or ``<prefix>/share/drill_twin`` when installed
+    (search order: :mod:`drill_twin.core.shipped`)."""
+    from .core.shipped import share_dir
 
-    for prefix in (Path(sys.prefix), ):
-        cand = prefix / "share" / NODE_NAME
-        if (cand / "config").is_dir():
-            return cand
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory(NODE_NAME))
-    except Exception:  # noqa: BLE001 - ament_index raises several types when the package is unknown
-        return src
+    return share_dir()
 
 
 def default_config_path() -> Path:

@@ -17,7 +17,7 @@ from drill_twin.core.trajectory import Survey, resolve_well
 
 PROG = "drill-twin torque-drag"
 #: argument of torque_drag() -> the option that sets it, so that errors name what the user typed
-_OPTIONS = {"well": "--well", "wob_n": "--wob-n", "surface_torque_n_m": "--surface-torque-n-m",
+_OPTIONS = {"well": "--well", "well.survey": "--well", "wob_n": "--wob-n", "surface_torque_n_m": "--surface-torque-n-m",
             "bit_torque_n_m": "--bit-torque-n-m", "mu": "--friction", "joint_length_m": "--joint-length-m",
             "mud_density_kg_m3": "--mud-density-kg-m3"}
 _COLUMNS = ("well", "md_m", "tvd_m", "tension_n", "torque_n_m", "normal_force_n")

@@ -14,7 +14,6 @@ edges (files, generators). See docs/MODEL.md section 4.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple, Sequence
@@ -305,11 +304,10 @@ def _is_float(text: str) -> bool:
 
 
 def shipped_wells_dirs() -> list[Path]:
-    """Where the shipped wells live: the source tree's ``config/wells``, then ``<prefix>/share/drill_twin``."""
-    import drill_twin
+    """Where the shipped wells may live, in search order (see :mod:`drill_twin.core.shipped`); not all exist."""
+    from .shipped import wells_dirs
 
-    return [Path(drill_twin.__file__).parent.parent / "config" / "wells",
-            Path(sys.prefix) / "share" / "drill_twin" / "config" / "wells"]
+    return wells_dirs()
 
 
 def shipped_well_names() -> list[str]:
@@ -317,15 +315,21 @@ def shipped_well_names() -> list[str]:
     return sorted({p.stem for d in shipped_wells_dirs() if d.is_dir() for p in d.glob("*.csv")})
 
 
-def resolve_well(name_or_path: str | Path) -> Path:
-    """An existing survey file, or a bare shipped-well name (``build_hold_65``, ``.csv`` optional) -> its path."""
+def resolve_well(name_or_path: str | Path, key: str = "well.survey") -> Path:
+    """An existing survey file, or a bare shipped-well name (``build_hold_65``, ``.csv`` optional) -> its path.
+
+    Raises ParameterError naming ``key``, the value, the shipped names and the folders searched.
+    """
     path = Path(name_or_path)
     if path.is_file():
         return path
+    folders = shipped_wells_dirs()
     if not path.is_absolute() and path.parent == Path("."):
-        for folder in shipped_wells_dirs():
+        for folder in folders:
             for candidate in (folder / path.name, folder / f"{path.name}.csv"):
                 if candidate.is_file():
                     return candidate
     names = ", ".join(shipped_well_names()) or "none found"
-    raise ParameterError("well", str(name_or_path), f"a survey CSV file or a shipped well name ({names})")
+    looked = ", ".join(str(f) for f in folders if f.is_dir()) or "none of " + ", ".join(str(f) for f in folders)
+    raise ParameterError(key, str(name_or_path), f"a survey CSV file or a shipped well name ({names})",
+                         f"not a file; shipped wells looked for in: {looked}")
