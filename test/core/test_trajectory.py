@@ -166,8 +166,10 @@ def test_resolve_well(tmp_path):
     own = tmp_path / "mine.csv"
     own.write_text("md_m,inc_deg,azi_deg\n0,0,0\n10,0,0\n")
     assert resolve_well(own) == own
-    with pytest.raises(ParameterError, match=r"well = 'no_such_well' .*build_hold_25"):
+    with pytest.raises(ParameterError, match=r"^well.survey = 'no_such_well' .*build_hold_25.*looked for in: .*wells"):
         resolve_well("no_such_well")
+    with pytest.raises(ParameterError, match=r"^--well = 'x'"):
+        resolve_well("x", key="--well")
     with pytest.raises(ParameterError, match="shipped well name"):
         resolve_well(tmp_path / "missing.csv")
 
