@@ -16,6 +16,7 @@ from typing import Any, Mapping
 import yaml
 
 from . import __version__
+from .core.derived import follow_survey_name, steps_per_sample
 from .core.errors import ParameterError
 from .core.params import Config, validate
 from .core.settings import flatten_mapping, nested, replace_dotted
@@ -67,9 +68,11 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         where = f"line {mark.line + 1}" if mark is not None else "unknown line"
         raise ParameterError(str(p), where, "valid YAML", str(getattr(exc, "problem", exc))) from None
     values = flatten_mapping(parameters_section(doc, str(p)))
-    values.update(overrides or {})
-    cfg = replace_dotted(Config(), values)
-    return validate(cfg)
+    from_file = follow_survey_name(replace_dotted(Config(), values), Config())
+    cfg = follow_survey_name(replace_dotted(from_file, overrides or {}), from_file)  # well.name follows well.survey
+    validate(cfg)
+    steps_per_sample(cfg)  # the output period rule of the node and the offline runs
+    return cfg
 
 
 def parse_set(items: list[str] | None) -> dict[str, str]:

@@ -11,6 +11,7 @@ from typing import Callable
 import numpy as np
 
 from .core import rotor as R
+from .core.derived import steps_per_sample  # one rule for the CLI and the node (re-exported)
 from .core.errors import ParameterError
 from .core.params import Config
 from .core.simulator import Simulator, Snapshot
@@ -49,16 +50,6 @@ class OfflineResult:
             "window_bit_speed_max_rad_s": v["bit_speed_max_rad_s"],
             "fault": self.fault,
         }
-
-
-def steps_per_sample(cfg: Config) -> int:
-    """Physics steps between output samples; the output period must be a whole number of steps."""
-    ratio = 1.0 / (cfg.sim.output_rate_hz * cfg.sim.dt_s)
-    n = int(round(ratio))
-    if n < 1 or abs(ratio - n) > 1e-6 * ratio:
-        raise ParameterError("sim.output_rate_hz", cfg.sim.output_rate_hz,
-                             f"a rate whose period is a whole number of steps of sim.dt_s = {cfg.sim.dt_s:g} s")
-    return n
 
 
 def run_offline(cfg: Config, duration_s: float | None = None, sink: Sink | None = None,

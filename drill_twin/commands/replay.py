@@ -75,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
     from ..ros.player_node import PlayerNode, play, stop_on_signals
 
     context = Context()
-    rclpy.init(context=context)  # own context: no rclpy signal handlers (see stop_on_signals)
+    # own context: no rclpy signal handlers (see stop_on_signals); args=[]: rclpy must not parse our argv
+    rclpy.init(context=context, args=[])
     stop, restore = stop_on_signals()
     node = None
     try:

@@ -20,6 +20,7 @@ import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.parameter import Parameter
 
+from ..core.derived import OUTPUT_RATE_RULE
 from ..core.settings import Spec, iter_settings, replace_dotted, setting
 
 _BIG_INT = 2**63 - 1
@@ -48,19 +49,39 @@ class NodeSettings:
     qos: QosSettings = field(default_factory=QosSettings)
 
 
-def _constraints(spec: Spec, pytype: type) -> str:
+#: The rules between settings that validate() and the node enforce beyond each setting's own range, stated in
+#: the descriptors (``ros2 param describe``) so that the range shown is the range enforced.
+CROSS_FIELD_RULES: dict[str, str] = {
+    "drive.rotary_speed_rpm": "and <= drive.max_rotary_speed_rpm",
+    "drive.max_rotary_speed_rpm": "and >= drive.rotary_speed_rpm",
+    "sim.output_rate_hz": "and " + OUTPUT_RATE_RULE,
+    "bit.wob_n": "and < the buckling WOB of the BHA in this well",
+    "contact.mu_dynamic": "and <= contact.mu_static",
+    "contact.mu_static": "and >= contact.mu_dynamic",
+    "bha.collar_id_m": "and < bha.collar_od_m",
+    "pipe.id_m": "and < pipe.od_m",
+    "pipe.tool_joint_od_m": "and >= pipe.od_m",
+    "well.hole_diameter_m": "and > bha.collar_od_m and > pipe.tool_joint_od_m",
+    "pipe.torque_loss_n_m": "-1 (computed from the well) or >= 0",
+    "well.name": "follows well.survey (its file stem) when only well.survey is set",
+}
+
+
+def _constraints(name: str, spec: Spec, pytype: type) -> str:
+    text = ""
     if spec.choices is not None or pytype in (int, float):
-        return spec.range_text()
-    if pytype is bool:
-        return "true or false"
-    return ""
+        text = spec.range_text()
+    elif pytype is bool:
+        text = "true or false"
+    rule = CROSS_FIELD_RULES.get(name, "")
+    return f"{text} {rule}".strip()
 
 
 def descriptor_for(name: str, spec: Spec, pytype: type) -> ParameterDescriptor:
     """The ParameterDescriptor of one setting (type inferred by rclpy from the default value)."""
     unit = f" [{spec.unit}]" if spec.unit not in ("", "-") else ""
     d = ParameterDescriptor(name=name, description=f"{spec.doc}{unit}", read_only=not spec.live,
-                            additional_constraints=_constraints(spec, pytype))
+                            additional_constraints=_constraints(name, spec, pytype))
     if spec.lo is not None or spec.hi is not None:
         if pytype is float:
             lo = -sys.float_info.max if spec.lo is None else float(spec.lo)
@@ -147,5 +168,6 @@ def params_file_hint(argv: list[str], node_name: str) -> str:
     return ""
 
 
-__all__ = ["NodeSettings", "QosSettings", "apply_parameters", "declare_settings", "descriptor_for",
+__all__ = ["CROSS_FIELD_RULES", "NodeSettings", "QosSettings", "apply_parameters", "declare_settings",
+           "descriptor_for",
            "params_file_hint", "read_settings", "unknown_overrides", "values_of"]

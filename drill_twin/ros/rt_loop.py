@@ -26,6 +26,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ..core import rotor as R
+from ..core.derived import steps_per_sample
 from ..core.errors import ParameterError
 from ..core.params import Config, rpm_to_rad_s
 from ..core.settings import replace_dotted
@@ -46,6 +47,7 @@ class LoopStats:
         self._late: list[float] = []
         self._sim_s = 0.0
         self._busy_s = 0.0
+        self._at_window_start = (0, 0, 0)  # overruns, skipped_slots, slips when the window began
         self.history: list[tuple[float, float]] | None = None  # (period, late) of every tick, if enabled
 
     def keep_history(self) -> None:
@@ -68,8 +70,9 @@ class LoopStats:
         """Statistics of the window since the previous call, then start a new window.
 
         Keys: rate_hz (ticks per wall second), period_err_p99_ms / _max_ms (|period - nominal|), late_p99_ms
-        (wake-up after the deadline), rtf (simulated s per wall s), the cumulative counters, and the raw
-        ``periods_s`` / ``late_s`` arrays (for benchmarks). Rates are 0 for a window without ticks.
+        (wake-up after the deadline), rtf (simulated s per wall s), the cumulative counters, their increase in
+        this window (``window_overruns``, ``window_skipped_slots``, ``window_slips``), and the raw ``periods_s`` /
+        ``late_s`` arrays (for benchmarks). Rates are 0 for a window without ticks.
         """
         periods, late = np.asarray(self._periods), np.asarray(self._late)
         wall = float(periods.sum())
@@ -83,8 +86,47 @@ class LoopStats:
             "slips": self.slips, "slipped_s": self.slipped_s, "errors": self.errors,
             "periods_s": periods, "late_s": late,
         }
+        now = (self.overruns, self.skipped_slots, self.slips)
+        for key, n, n0 in zip(("window_overruns", "window_skipped_slots", "window_slips"), now, self._at_window_start):
+            out[key] = n - n0
+        self._at_window_start = now
         self._periods, self._late, self._sim_s, self._busy_s = [], [], 0.0, 0.0
         return out
+
+
+#: The loop status goes WARN when the p99 of |period - nominal| in the last window exceeds this fraction of the
+#: nominal period (2.5 ms at 100 Hz), or when the window had an overrun, a skipped slot or a slip (docs/ROS.md).
+P99_WARN_FRACTION = 0.25
+#: ... or when the achieved tick rate differs from the nominal one by more than this fraction.
+RATE_WARN_FRACTION = 0.05
+
+
+def loop_health(window: Mapping[str, Any], nominal_period_s: float, paused: bool = False,
+                fault: str = "") -> tuple[str, str]:
+    """The loop status of one :meth:`LoopStats.take_window` window: (``"ok"`` | ``"warn"`` | ``"error"``, message).
+
+    A numerical fault is an error (nothing is stepped or published until a reset); a paused twin is ok and says
+    so; otherwise every breach of the thresholds above is named in the message.
+    """
+    if fault:
+        return "error", f"numerical fault, stepping stopped until reset: {fault}"
+    if paused:
+        return "ok", "paused: not stepping, no state messages"
+    problems = []
+    for key, what in (("window_overruns", "overruns"), ("window_skipped_slots", "skipped slots"),
+                      ("window_slips", "slips")):
+        if window.get(key, 0) > 0:
+            problems.append(f"{window[key]} {what}")
+    if nominal_period_s > 0.0:
+        limit_ms = P99_WARN_FRACTION * nominal_period_s * 1e3
+        if window.get("period_err_p99_ms", 0.0) > limit_ms:
+            problems.append(f"p99 period error {window['period_err_p99_ms']:.2f} ms > {limit_ms:g} ms")
+        nominal_hz = 1.0 / nominal_period_s
+        if window.get("window_s", 0.0) > 0.0 and abs(window["rate_hz"] - nominal_hz) > RATE_WARN_FRACTION * nominal_hz:
+            problems.append(f"rate {window['rate_hz']:.1f} Hz instead of {nominal_hz:g} Hz")
+    if problems:
+        return "warn", "behind schedule in the last window: " + ", ".join(problems)
+    return "ok", "ok"
 
 
 class RealTimeLoop:
@@ -218,6 +260,7 @@ class TwinEngine:
     def __init__(self, cfg: Config, notify: Callable[[str, str], None] | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.lock = threading.RLock()
+        steps_per_sample(cfg)  # the output period must be whole steps, as for the CLI (raises ParameterError)
         self.sim = Simulator(cfg)
         self._target = self.sim.commands
         self._base_s = 0.0
@@ -236,9 +279,9 @@ class TwinEngine:
 
     @property
     def steps_per_slot(self) -> int:
-        """Physics steps between two publishes: round(1 / (output_rate_hz * dt_s)), at least 1."""
-        c = self.sim.config.sim
-        return max(1, round(1.0 / (c.output_rate_hz * c.dt_s)))
+        """Physics steps between two publishes: 1 / (output_rate_hz * dt_s), a whole number (checked on every
+        configuration by :func:`drill_twin.core.derived.steps_per_sample`, as the offline runs do)."""
+        return steps_per_sample(self.sim.config)
 
     def slot_s(self) -> float:
         """Simulated time between two publishes [s] (exactly steps_per_slot * dt_s)."""
@@ -305,6 +348,7 @@ class TwinEngine:
         with self.lock:
             old = self.sim.config
             new = replace_dotted(old, updates)
+            steps_per_sample(new)  # the rule of the CLI and the params file: rejected, not rounded
             self.sim.configure(new)  # validates; new vibration settings restart the estimators
             targets = {}
             if "drive.rotary_speed_rpm" in updates:
@@ -373,4 +417,4 @@ class TwinEngine:
             return Frame(self._base_s + snap.t_s, snap, self.sim.vibration(), 0, snap.fault)
 
 
-__all__ = ["Frame", "LoopStats", "RealTimeLoop", "TwinEngine"]
+__all__ = ["Frame", "LoopStats", "P99_WARN_FRACTION", "RATE_WARN_FRACTION", "RealTimeLoop", "TwinEngine", "loop_health"]

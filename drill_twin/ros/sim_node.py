@@ -5,39 +5,63 @@ from :mod:`.rt_loop`. Interface, QoS, timing and policies: docs/ROS.md.
 """
 from __future__ import annotations
 
+import signal
 import sys
+import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
 from ..config_io import NODE_NAME, dump_yaml
+from ..core.derived import follow_survey_name
+from ..core.errors import DrillTwinError
 from ..core.params import Config, validate
 from ..core.settings import replace_dotted
 from . import conversions as C
 from .params_bridge import (NodeSettings, declare_settings, params_file_hint, read_settings, unknown_overrides,
                             values_of)
 from .rt_loop import RealTimeLoop, TwinEngine
+from .sim_support import Throttle, loop_status, parameter_change_lines, setpoint_status, usage, wants_help
 
-_LEVEL = {True: DiagnosticStatus.WARN, False: DiagnosticStatus.OK}
+#: Services keep every request (the default keep-last 10 drops calls fired together: 300 at once got 20 answers).
+SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class StartupError(DrillTwinError):
+    """The twin could not start; the reason has been logged FATAL through the node's own logger."""
 
 
 class SimNode(Node):
-    """The twin as a node. ``config`` gives the parameter defaults (overrides from the command line still win)."""
+    """The twin as a node. ``config`` gives the parameter defaults (overrides from the command line still win).
 
-    def __init__(self, config: Config | None = None, **node_kwargs) -> None:
+    ``startup_hint`` is appended to a FATAL start-up error (e.g. a params-file section that does not match).
+    """
+
+    def __init__(self, config: Config | None = None, startup_hint: str = "", **node_kwargs) -> None:
         super().__init__(NODE_NAME, **node_kwargs)
-        base = config or Config()
+        try:
+            self._start(config or Config())
+        except Exception as exc:  # noqa: BLE001 - a bad configuration: FATAL with the node's name, then raise
+            self.get_logger().fatal(f"cannot start the twin: {exc}{startup_hint}")
+            self.destroy_node()
+            raise StartupError(str(exc)) from exc
+
+    def _start(self, base: Config) -> None:
         self._core_names = declare_settings(self, base)
         self._node_names = declare_settings(self, NodeSettings())
         for name in unknown_overrides(self, self._core_names + self._node_names):
             self.get_logger().warn(f"parameter '{name}' from the command line/params file is not a setting")
-        cfg = validate(read_settings(self, base, self._core_names))
+        cfg = follow_survey_name(read_settings(self, base, self._core_names), base)
+        if cfg.well.name != self.get_parameter("well.name").value:  # well.name follows a given well.survey
+            self.set_parameters([Parameter("well.name", value=cfg.well.name)])
+        validate(cfg)
         self.settings: NodeSettings = read_settings(self, NodeSettings(), self._node_names)
         self.engine = TwinEngine(cfg, notify=self._notify)
         self.engine.set_paused(self.settings.start_paused)
@@ -53,28 +77,34 @@ class SimNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for i, (topic, msg_type) in enumerate(C.COMMAND_TOPICS):
             self.create_subscription(msg_type, topic, lambda msg, i=i: self._on_command(i, msg), 10)
-        self.create_service(Trigger, "reset", self._on_reset)
-        self.create_service(SetBool, "pause", self._on_pause)
+        self.create_service(Trigger, "reset", self._on_reset, qos_profile=SERVICE_QOS)
+        self.create_service(SetBool, "pause", self._on_pause, qos_profile=SERVICE_QOS)
+        self.add_pre_set_parameters_callback(self._follow_survey)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._epoch_ns = self.get_clock().now().nanoseconds
         self._msgs: dict = {}
         self._faulted = ""
+        self._fault_since: float | None = None  # monotonic time the current fault was first seen
+        self._held_s = 0.0  # wall time spent faulted before resets: keeps the stamps increasing (see _stamp)
+        self._published = 0  # state samples published (loop thread), for the published rate on /diagnostics
+        self._diag_at = (time.monotonic(), 0)
         self._rejected_seen = 0
+        self._rejected_by_topic = {topic: 0 for topic, _ in C.COMMAND_TOPICS}
+        self._throttle = Throttle(1.0)
         self.loop_window: dict = {}  # the loop statistics of the last second (also on /diagnostics)
         self._publish_config()
         self.create_timer(1.0, self._publish_diagnostics)
         self.loop = RealTimeLoop(self._tick, self.engine.slot_s, self.settings.real_time_factor,
                                  on_error=self._on_loop_error)
         self.loop.start()
-        rate = 1.0 / self.engine.slot_s()
-        self.get_logger().info(f"twin of well '{cfg.well.name}' running: {rate:g} Hz output, dt {cfg.sim.dt_s:g} s, "
-                               f"real_time_factor {self.settings.real_time_factor:g}")
-        if abs(rate - cfg.sim.output_rate_hz) > 1e-6 * rate:
-            self.get_logger().warn(f"sim.output_rate_hz = {cfg.sim.output_rate_hz:g} Hz is not a whole number of "
-                                   f"dt steps: publishing every {self.engine.steps_per_slot} steps ({rate:g} Hz)")
+        self.get_logger().info(f"twin of well '{cfg.well.name}' running: {1.0 / self.engine.slot_s():g} Hz output, "
+                               f"dt {cfg.sim.dt_s:g} s, real_time_factor {self.settings.real_time_factor:g}"
+                               + (" (paused)" if self.engine.paused else ""))
 
     def destroy_node(self) -> None:
-        self.loop.stop()  # first: the loop thread publishes
+        loop = getattr(self, "loop", None)
+        if loop is not None:
+            loop.stop()  # first: the loop thread publishes
         super().destroy_node()
 
     def _on_loop_error(self, exc: BaseException) -> None:
@@ -82,7 +112,8 @@ class SimNode(Node):
             self.get_logger().error(f"loop tick failed: {exc!r}")
 
     def _stamp(self, t_s: float):
-        return C.stamp_from_ns(self._epoch_ns + round(t_s * 1e9))
+        """Twin time -> stamp: epoch + twin time + the wall time spent faulted (stamps never repeat)."""
+        return C.stamp_from_ns(self._epoch_ns + round((t_s + self._held_s) * 1e9))
 
     def _notify(self, level: str, text: str) -> None:
         getattr(self.get_logger(), level)(text)
@@ -98,18 +129,35 @@ class SimNode(Node):
         msgs = C.state_messages(frame.snapshot, frame.metrics, self.engine.config.well.name, stamp, self._msgs)
         for topic, msg in msgs.items():
             self._pubs[topic].publish(msg)
+        self._published += 1
         if frame.fault and frame.fault != self._faulted:
-            self.get_logger().error(f"numerical fault: {frame.fault}")
+            self._fault_since = time.monotonic()
+            self.get_logger().error(f"numerical fault: {frame.fault}; stepping stopped, call reset to resume")
         self._faulted = frame.fault
         return frame.steps * self.engine.config.sim.dt_s
 
     # -- executor threads ----------------------------------------------------------------------------------------------
     def _on_command(self, index: int, msg: Float64) -> None:
+        topic = C.COMMAND_TOPICS[index][0]
         kw = ("rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m")[index]
         try:
             self.engine.command(**{kw: msg.data})
         except ValueError as exc:  # ParameterError: the core's message says what and why
-            self.get_logger().warn(f"{C.COMMAND_TOPICS[index][0]} rejected, last good setpoint kept: {exc}")
+            self._rejected_by_topic[topic] += 1
+            suppressed = self._throttle.event(topic)  # at most one line per second per topic; all counted
+            if suppressed is not None:
+                more = f" ({suppressed} more rejected since the last line)" if suppressed else ""
+                self.get_logger().warn(f"{topic} rejected, last good setpoint kept: {exc}{more}")
+
+    def _follow_survey(self, params: list[Parameter]) -> list[Parameter]:
+        """Pre-set: a change of well.survey alone also sets well.name, if the name followed the survey before."""
+        names = {p.name for p in params}
+        survey = next((p.value for p in params if p.name == "well.survey"), None)
+        if "well.name" in names or not isinstance(survey, str):
+            return params
+        old = self.engine.config
+        new = follow_survey_name(replace_dotted(old, {"well.survey": survey}), old)
+        return params + [Parameter("well.name", value=new.well.name)] if new.well.name != old.well.name else params
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         core = values_of(params, self._core_names)
@@ -120,6 +168,9 @@ class SimNode(Node):
                 self.engine.reconfigure(core)
         except Exception as exc:  # noqa: BLE001 - any failure is a rejection whose reason the caller sees
             return SetParametersResult(successful=False, reason=str(exc))
+        old = {n: self.get_parameter(n).value for n in {**core, **node}}
+        for line in parameter_change_lines(old, {**core, **node}):
+            self.get_logger().info(line)
         self.settings = settings
         self.loop.real_time_factor = settings.real_time_factor
         if core:
@@ -128,53 +179,57 @@ class SimNode(Node):
 
     def _on_reset(self, request, response):
         self.engine.reset()
+        if self._fault_since is not None:  # the republished fault stamps ran on with the wall clock
+            self._held_s += time.monotonic() - self._fault_since
+            self._fault_since = None
         self._faulted = ""
         response.success, response.message = True, f"initial state restored at twin time {self.engine.t_s():.3f} s"
+        self.get_logger().info(f"reset: {response.message}")
         return response
 
     def _on_pause(self, request, response):
+        was = self.engine.paused
         self.engine.set_paused(request.data)
-        response.success, response.message = True, "paused" if request.data else "running"
+        state = "paused" if request.data else "running"
+        response.success = True
+        response.message = f"{state} at twin time {self.engine.t_s():.3f} s" + (" (unchanged)" if was == request.data
+                                                                                 else "")
+        verb = "pause" if request.data else "resume"
+        self.get_logger().info(f"{verb}: {response.message}")
         return response
 
     def _publish_config(self) -> None:
         self._config_pub.publish(C.config_message(dump_yaml(self.engine.config)))
 
     def _publish_diagnostics(self) -> None:
-        e, w = self.engine, self.loop.stats.take_window(self.loop.period_s())
-        self.loop_window = w
-        stamp = self.get_clock().now().to_msg()
-        nominal = 1.0 / self.loop.period_s() if self.loop.period_s() > 0 else 0.0
-        late = nominal > 0 and not e.paused and abs(w["rate_hz"] - nominal) > 0.05 * nominal
-        loop = {"rate_hz": w["rate_hz"], "nominal_rate_hz": nominal, "period_err_p99_ms": w["period_err_p99_ms"],
-                "period_err_max_ms": w["period_err_max_ms"], "late_p99_ms": w["late_p99_ms"],
-                "overruns": w["overruns"], "skipped_slots": w["skipped_slots"], "slips": w["slips"],
-                "real_time_factor": self.loop.real_time_factor, "real_time_factor_achieved": w["rtf"],
-                "twin_time_s": e.t_s(), "paused": e.paused}
-        fqn = self.get_fully_qualified_name()
-        rejected, self._rejected_seen = e.rejected > self._rejected_seen, e.rejected
-        applied, target = e.applied, e.targets
-        cmd = {"applied_rotary_speed_rad_s": applied[0], "applied_wob_n": applied[1],
-               "applied_top_drive_torque_n_m": applied[2], "target_rotary_speed_rad_s": target[0],
-               "target_wob_n": target[1], "target_top_drive_torque_n_m": target[2], "rejected": e.rejected,
-               "last_rejection": e.last_rejection or "none", "command_timeout": e.timed_out}
-        text = "command timeout: WOB off" if e.timed_out else (e.last_rejection if rejected else "ok")
-        well = e.config.well.name
+        e, period = self.engine, self.loop.period_s()
+        self.loop_window = w = self.loop.stats.take_window(period)
+        now, published = time.monotonic(), self._published
+        published_hz = (published - self._diag_at[1]) / max(now - self._diag_at[0], 1e-9)
+        self._diag_at = (now, published)
+        fqn, well = self.get_fully_qualified_name(), e.config.well.name
+        new_rejections, self._rejected_seen = e.rejected > self._rejected_seen, e.rejected
         self._diag_pub.publish(C.diagnostics_message([
-            C.status_message(f"{fqn}: loop", _LEVEL[bool(late)], "behind schedule" if late else "ok", well, loop),
-            C.status_message(f"{fqn}: setpoints", _LEVEL[rejected or e.timed_out], text, well, cmd)], stamp))
+            loop_status(fqn, well, w, period, published_hz, e, self.loop.real_time_factor),
+            setpoint_status(fqn, well, e, self._rejected_by_topic, new_rejections)],
+            self.get_clock().now().to_msg()))
         frame = e.last_frame()
-        if frame.fault:  # the loop no longer publishes: keep the ERROR visible
+        if frame.fault and self._fault_since is not None:  # the loop no longer publishes: keep the ERROR visible
+            held = now - self._fault_since  # stamped on with the wall clock: never a repeated stamp
             self._pubs["vibration/state"].publish(C.vibration_state(frame.snapshot, frame.metrics, well,
-                                                                    self._stamp(frame.t_s)))
+                                                                    self._stamp(frame.t_s + held)))
 
 
 def main(args=None) -> int:
-    hint = params_file_hint(list(sys.argv if args is None else args), NODE_NAME)
+    argv = list(sys.argv if args is None else args)
+    if wants_help(argv):
+        print(usage())
+        return 0
+    hint = params_file_hint(argv, NODE_NAME)
     rclpy.init(args=args)
     node, rc = None, 0
     try:
-        node = SimNode()
+        node = SimNode(startup_hint=hint)
         if hint:
             node.get_logger().warn(hint.strip(" ()"))
         executor = SingleThreadedExecutor()
@@ -182,10 +237,15 @@ def main(args=None) -> int:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as exc:  # noqa: BLE001 - a bad configuration: say why and exit non-zero
+    except StartupError:  # logged FATAL by the node itself
+        rc = 1
+    except Exception as exc:  # noqa: BLE001 - e.g. a params file rcl cannot parse: no node to log through
         rclpy.logging.get_logger(NODE_NAME).fatal(f"cannot start the twin: {exc}{hint}")
         rc = 1
     finally:
+        # A terminal's Ctrl-C reaches `ros2 launch` and its processes, and launch forwards it: ignore a second
+        # SIGINT during this short clean-up (SIGTERM and SIGKILL still work).
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
