@@ -85,6 +85,7 @@ class SimNode(Node):
         self._msgs: dict = {}
         self._faulted = ""
         self._fault_since: float | None = None  # monotonic time the current fault was first seen
+        self._fault_gap_s = 0.0  # twin time of the steps the faulted slot did not take
         self._held_s = 0.0  # wall time spent faulted before resets: keeps the stamps increasing (see _stamp)
         self._published = 0  # state samples published (loop thread), for the published rate on /diagnostics
         self._diag_at = (time.monotonic(), 0)
@@ -123,17 +124,21 @@ class SimNode(Node):
         frame = self.engine.advance(slots)
         if frame is None or not self.context.ok():  # paused, faulted, or shutting down (Ctrl-C)
             return 0.0
-        stamp = self._stamp(frame.t_s)
+        t_s = frame.t_s
+        if frame.fault and frame.fault != self._faulted:  # stamped at the end of the slot it failed in: the
+            dt = self.engine.config.sim.dt_s  # steps not taken would give the previous sample's stamp again
+            self._fault_gap_s = (slots * self.engine.steps_per_slot - frame.steps) * dt
+            t_s += self._fault_gap_s
+            self._fault_since = time.monotonic()
+            self.get_logger().error(f"numerical fault: {frame.fault}; stepping stopped, call reset to resume")
+        self._faulted = frame.fault
+        stamp = self._stamp(t_s)
         if self._clock_pub is not None:
             self._clock_pub.publish(C.clock_message(stamp))
         msgs = C.state_messages(frame.snapshot, frame.metrics, self.engine.config.well.name, stamp, self._msgs)
         for topic, msg in msgs.items():
             self._pubs[topic].publish(msg)
         self._published += 1
-        if frame.fault and frame.fault != self._faulted:
-            self._fault_since = time.monotonic()
-            self.get_logger().error(f"numerical fault: {frame.fault}; stepping stopped, call reset to resume")
-        self._faulted = frame.fault
         return frame.steps * self.engine.config.sim.dt_s
 
     # -- executor threads ----------------------------------------------------------------------------------------------
@@ -178,10 +183,10 @@ class SimNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_reset(self, request, response):
-        self.engine.reset()
-        if self._fault_since is not None:  # the republished fault stamps ran on with the wall clock
-            self._held_s += time.monotonic() - self._fault_since
-            self._fault_since = None
+        since, self._fault_since = self._fault_since, None
+        if since is not None:  # the republished fault stamps ran on with the wall clock: so do the next ones
+            self._held_s += self._fault_gap_s + time.monotonic() - since
+        self.engine.reset()  # after the offset: the loop's first sample is stamped after every republished one
         self._faulted = ""
         response.success, response.message = True, f"initial state restored at twin time {self.engine.t_s():.3f} s"
         self.get_logger().info(f"reset: {response.message}")
@@ -213,11 +218,12 @@ class SimNode(Node):
             loop_status(fqn, well, w, period, published_hz, e, self.loop.real_time_factor),
             setpoint_status(fqn, well, e, self._rejected_by_topic, new_rejections)],
             self.get_clock().now().to_msg()))
-        frame = e.last_frame()
-        if frame.fault and self._fault_since is not None:  # the loop no longer publishes: keep the ERROR visible
-            held = now - self._fault_since  # stamped on with the wall clock: never a repeated stamp
+        frame, since = e.last_frame(), self._fault_since
+        if frame.fault and since is not None:  # the loop no longer publishes: keep the ERROR visible
+            held = time.monotonic() - since  # stamped on with the wall clock: never a repeated stamp
             self._pubs["vibration/state"].publish(C.vibration_state(frame.snapshot, frame.metrics, well,
-                                                                    self._stamp(frame.t_s + held)))
+                                                                    self._stamp(frame.t_s + self._fault_gap_s
+                                                                                + held)))
 
 
 def main(args=None) -> int:
