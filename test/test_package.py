@@ -80,3 +80,59 @@ def test_colcon_build_installs_console_scripts(tmp_path):
 def _declared_scripts() -> set[str]:
     text = (ROOT / "setup.py").read_text()
     return {n for n in ("sim_node", "recorder_node", "player_node") if f'"{n} =' in text}
+
+
+_WHERE = ("import drill_twin, drill_twin.core.trajectory as t, drill_twin.config_io as c; "
+          "print(drill_twin.__file__); print(t.resolve_well('build_hold_25')); print(c.default_config_path())")
+
+
+def _where_from(site_packages: Path, cwd: Path) -> list[Path]:
+    """(module, a shipped well, default.yaml) as a process importing drill_twin from ``site_packages`` sees them,
+    with no AMENT_PREFIX_PATH (nothing sourced) and not from the source tree."""
+    env = {k: v for k, v in os.environ.items() if k not in ("AMENT_PREFIX_PATH", "PYTHONPATH")}
+    env["PYTHONPATH"] = str(site_packages)
+    out = subprocess.run([sys.executable, "-c", _WHERE], cwd=cwd, env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    return [Path(p) for p in out.stdout.split()]
+
+
+def _site_packages(prefix: Path) -> Path:
+    found = sorted(prefix.glob("lib/python3*/site-packages"))
+    assert found, list(prefix.rglob("*"))[:20]
+    return found[0]
+
+
+def test_pip_install_into_a_prefix_finds_its_shipped_data(tmp_path):
+    """A wheel installed by pip under a prefix (not the venv's): data_files land in <prefix>/share/drill_twin."""
+    src = tmp_path / "src"
+    src.mkdir()
+    _copy_sources(src)
+    prefix = tmp_path / "prefix"
+    out = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                          "--prefix", str(prefix), str(src)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    module, well, config = _where_from(_site_packages(prefix), tmp_path)
+    assert module.is_relative_to(prefix)
+    assert well == prefix / "share" / "drill_twin" / "config" / "wells" / "build_hold_25.csv"
+    assert config == prefix / "share" / "drill_twin" / "config" / "default.yaml"
+
+
+def test_colcon_merge_install_is_a_ros_style_prefix(tmp_path):
+    """`colcon build --merge-install` lays out a prefix like /opt/ros/jazzy: share/drill_twin beside lib/."""
+    src = tmp_path / "src" / "drill_twin"
+    src.mkdir(parents=True)
+    _copy_sources(src)
+    env = dict(os.environ, PATH=f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}")
+    out = subprocess.run([str(VENV_BIN / "colcon"), "--log-base", str(tmp_path / "log"), "build", "--merge-install",
+                          "--base-paths", str(tmp_path / "src"), "--build-base", str(tmp_path / "build"),
+                          "--install-base", str(tmp_path / "install")], cwd=tmp_path, env=env, capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    install = tmp_path / "install"
+    module, well, config = _where_from(_site_packages(install), tmp_path)
+    assert module.is_relative_to(install)
+    assert well == install / "share" / "drill_twin" / "config" / "wells" / "build_hold_25.csv"
+    assert config == install / "share" / "drill_twin" / "config" / "default.yaml"
+    assert (install / "share" / "drill_twin" / "launch" / "twin.launch.py").is_file()
+    assert (install / "lib" / "drill_twin" / "sim_node").is_file()
