@@ -237,9 +237,11 @@ def test_live_output_rate_change_that_is_whole_steps(ros, twin):
     assert set_params(ros, Parameter("sim.output_rate_hz", value=50.0))[0].successful
     time.sleep(0.3)
     since = time.monotonic()
-    time.sleep(2.0)
-    rate = len(bit.items(since)) / (time.monotonic() - since)
-    assert abs(rate - 50.0) < 5.0, rate
+    assert bit.wait_count(40, 2.0, since)
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in bit.msgs(since)]
+    steps = [b - a for a, b in zip(stamps, stamps[1:])]
+    # one sample per 20 ms of twin time (a starved loop may merge slots: whole multiples, never 10 ms)
+    assert all(d > 0 and d % 20_000_000 == 0 for d in steps) and sorted(steps)[len(steps) // 2] == 20_000_000, steps
     ros.destroy_subscription(bit.sub)
 
 
