@@ -68,7 +68,7 @@ class SimNode(Node):
         q = self.settings.qos
         rel = ReliabilityPolicy.RELIABLE if q.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT
         qos = QoSProfile(depth=q.depth, reliability=rel)
-        self._pubs = {topic: self.create_publisher(t, topic, qos) for topic, t in C.STATE_TOPICS}
+        self._pubs = {topic: self.create_publisher(t, topic, qos) for topic, t in C.STATE_TOPICS + (C.STRING_TOPIC,)}
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._config_pub = self.create_publisher(C.CONFIG_TOPIC[1], C.CONFIG_TOPIC[0], latched)
@@ -83,6 +83,7 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._epoch_ns = self.get_clock().now().nanoseconds
         self._msgs: dict = {}
+        self._string_msg = None  # string/joint_states, reused like the state messages
         self._faulted = ""
         self._fault_since: float | None = None  # monotonic time the current fault was first seen
         self._fault_gap_s = 0.0  # twin time of the steps the faulted slot did not take
@@ -138,6 +139,10 @@ class SimNode(Node):
         msgs = C.state_messages(frame.snapshot, frame.metrics, self.engine.config.well.name, stamp, self._msgs)
         for topic, msg in msgs.items():
             self._pubs[topic].publish(msg)
+        cfg, snap = self.engine.config, frame.snapshot
+        if snap.n_elements and C.string_due(snap.t_s, cfg.sim.output_rate_hz, cfg.string.output_rate_hz):
+            self._string_msg = C.string_joint_states(snap, stamp, self._string_msg)
+            self._pubs[C.STRING_TOPIC[0]].publish(self._string_msg)
         self._published += 1
         return frame.steps * self.engine.config.sim.dt_s
 

@@ -220,17 +220,27 @@ def _finite(doc) -> bool:
     return not isinstance(doc, float) or math.isfinite(doc)
 
 
-def test_echo_once_of_every_state_topic(ws, twin):
-    """Every topic of the contract (conversions.STATE_TOPICS, so topics added later are covered too)."""
-    with ThreadPoolExecutor(len(C.STATE_TOPICS)) as pool:  # concurrently: one CLI start-up costs ~1-2 s
-        docs = dict(zip([t for t, _ in C.STATE_TOPICS],
-                        pool.map(lambda tt: _echo(ws, f"{NS}/{tt[0]}", tt[1], timeout=60), C.STATE_TOPICS)))
+def test_echo_once_of_every_topic_of_the_contract(ws, twin):
+    """Every output topic of the contract (conversions.TOPICS: the state topics, the string profile and
+    twin/config), so that topics added later are covered too."""
+    with ThreadPoolExecutor(len(C.TOPICS)) as pool:  # concurrently: one CLI start-up costs ~1-2 s
+        docs = dict(zip([t for t, _ in C.TOPICS],
+                        pool.map(lambda tt: _echo(ws, f"{NS}/{tt[0]}", tt[1], timeout=60), C.TOPICS)))
     for topic, doc in docs.items():
-        assert doc["header"]["frame_id"] == C.FRAME_ID, (topic, doc)
         assert _finite(doc), (topic, doc)
+        if topic == C.CONFIG_TOPIC[0]:
+            assert "ros__parameters" in doc["data"] and "build_hold_65" in doc["data"], doc
+            continue
+        assert doc["header"]["frame_id"] == C.FRAME_ID, (topic, doc)
         if topic == "vibration/state":
             assert doc["status"][0]["name"] == C.VIBRATION_STATUS_NAME
             assert doc["status"][0]["hardware_id"] == "build_hold_65"
+        if msg_is_joint_state(doc):
+            assert len(doc["name"]) == len(doc["position"]) == len(doc["velocity"]) == len(doc["effort"]) >= 2
+
+
+def msg_is_joint_state(doc: dict) -> bool:
+    return {"name", "position", "velocity", "effort"} <= set(doc)
 
 
 def _param(ws, verb: str, *args: str, check: bool = True) -> str:
