@@ -16,7 +16,7 @@ from typing import Any, Mapping
 import yaml
 
 from . import __version__
-from .core.derived import follow_survey_name, steps_per_sample
+from .core.derived import follow_survey_name
 from .core.errors import ParameterError
 from .core.params import Config, validate
 from .core.settings import flatten_mapping, nested, replace_dotted
@@ -70,9 +70,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
     values = flatten_mapping(parameters_section(doc, str(p)))
     from_file = follow_survey_name(replace_dotted(Config(), values), Config())
     cfg = follow_survey_name(replace_dotted(from_file, overrides or {}), from_file)  # well.name follows well.survey
-    validate(cfg)
-    steps_per_sample(cfg)  # the output period rule of the node and the offline runs
-    return cfg
+    return validate(cfg)
 
 
 def parse_set(items: list[str] | None) -> dict[str, str]:

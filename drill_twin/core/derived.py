@@ -1,24 +1,28 @@
 """Rules that tie settings together beyond :func:`drill_twin.core.params.validate`, shared by every entry point.
 
-- :func:`steps_per_sample`: the output period as a whole number of physics steps. The offline runs
-  (``drill-twin simulate``), the node at start-up (params file, ``-p``, ``drill-twin run --set``) and a live
-  ``ros2 param set`` all call it, so ``sim.output_rate_hz = 333`` (3.003 steps of 1 ms) or ``10000`` (0.1 step)
-  is rejected the same way everywhere instead of being rounded in one place and refused in another.
+- :func:`steps_per_sample`: the output period as a whole number of physics steps. ``params.validate()`` calls it,
+  so the offline runs (``drill-twin simulate``), the node at start-up (params file, ``-p``, ``drill-twin run
+  --set``) and a live ``ros2 param set`` (``Simulator.configure``) all reject ``sim.output_rate_hz = 333``
+  (3.003 steps of 1 ms) or ``10000`` (0.1 step) the same way, instead of rounding in one place and refusing in
+  another; the real-time loop and the offline sampler take their step count from it.
 - :func:`follow_survey_name`: ``well.name`` follows ``well.survey`` unless it was set on its own.
 """
 from __future__ import annotations
 
 import dataclasses
 from pathlib import PurePath
+from typing import TYPE_CHECKING
 
 from .errors import ParameterError
-from .params import Config
+
+if TYPE_CHECKING:  # params.validate() calls steps_per_sample: no import cycle at run time
+    from .params import Config
 
 #: What the descriptor of sim.output_rate_hz adds to its range (docs and ``ros2 param describe``).
 OUTPUT_RATE_RULE = "1 / (sim.output_rate_hz * sim.dt_s) must be a whole number of sim.dt_s steps (>= 1)"
 
 
-def steps_per_sample(cfg: Config) -> int:
+def steps_per_sample(cfg: "Config") -> int:
     """Physics steps between two output samples; raise ParameterError unless the period is a whole number (>= 1)."""
     ratio = 1.0 / (cfg.sim.output_rate_hz * cfg.sim.dt_s)
     n = int(round(ratio))
@@ -36,7 +40,7 @@ def well_name_of(survey: str) -> str:
     return PurePath(survey).stem or survey
 
 
-def follow_survey_name(cfg: Config, base: Config) -> Config:
+def follow_survey_name(cfg: "Config", base: "Config") -> "Config":
     """``cfg`` with ``well.name`` following a changed ``well.survey``.
 
     ``base`` is the configuration the change started from. The name follows only if it was not set on its own:

@@ -194,6 +194,9 @@ def validate(cfg: Config) -> Config:
     d = cfg.drive
     _require(d.rotary_speed_rpm <= d.max_rotary_speed_rpm, "drive.rotary_speed_rpm", d.rotary_speed_rpm,
              f"<= drive.max_rotary_speed_rpm = {d.max_rotary_speed_rpm:g} rpm")
+    from .derived import steps_per_sample  # the output period in whole steps: CLI, params file and live alike
+
+    steps_per_sample(cfg)
     ratio = cfg.sim.output_rate_hz / cfg.string.output_rate_hz
     _require(cfg.string.model == "lumped" or (ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio),
              "string.output_rate_hz",

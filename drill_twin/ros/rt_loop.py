@@ -260,7 +260,6 @@ class TwinEngine:
     def __init__(self, cfg: Config, notify: Callable[[str, str], None] | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.lock = threading.RLock()
-        steps_per_sample(cfg)  # the output period must be whole steps, as for the CLI (raises ParameterError)
         self.sim = Simulator(cfg)
         self._target = self.sim.commands
         self._base_s = 0.0
@@ -348,7 +347,6 @@ class TwinEngine:
         with self.lock:
             old = self.sim.config
             new = replace_dotted(old, updates)
-            steps_per_sample(new)  # the rule of the CLI and the params file: rejected, not rounded
             self.sim.configure(new)  # validates; new vibration settings restart the estimators
             targets = {}
             if "drive.rotary_speed_rpm" in updates:

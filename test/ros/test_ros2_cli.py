@@ -30,6 +30,7 @@ SHARED_ROS2CLI = ROOT.parent / "shared" / "ros2cli"
 DOMAIN_ID = 200 + os.getpid() % 30  # 200..229: per process, clear of the other modules' ranges
 NS = "/rigT"
 NODE = f"{NS}/drill_twin"
+LATCHED = "--qos-durability transient_local --qos-reliability reliable --full-length"  # twin/config: latched, long
 SLACK = float(os.environ.get("DRILL_TWIN_TEST_WAIT_SLACK", "3"))
 
 
@@ -225,7 +226,8 @@ def test_echo_once_of_every_topic_of_the_contract(ws, twin):
     twin/config), so that topics added later are covered too."""
     with ThreadPoolExecutor(len(C.TOPICS)) as pool:  # concurrently: one CLI start-up costs ~1-2 s
         docs = dict(zip([t for t, _ in C.TOPICS],
-                        pool.map(lambda tt: _echo(ws, f"{NS}/{tt[0]}", tt[1], timeout=60), C.TOPICS)))
+                        pool.map(lambda tt: _echo(ws, f"{NS}/{tt[0]}", tt[1], LATCHED if tt == C.CONFIG_TOPIC else "",
+                                                  timeout=60), C.TOPICS)))
     for topic, doc in docs.items():
         assert _finite(doc), (topic, doc)
         if topic == C.CONFIG_TOPIC[0]:
