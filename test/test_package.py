@@ -109,7 +109,8 @@ def test_pip_install_into_a_prefix_finds_its_shipped_data(tmp_path):
     src.mkdir()
     _copy_sources(src)
     prefix = tmp_path / "prefix"
-    out = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+    # --ignore-installed: without it pip first uninstalls the venv's own (editable) drill_twin
+    out = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--ignore-installed",
                           "--prefix", str(prefix), str(src)], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout + out.stderr
     module, well, config = _where_from(_site_packages(prefix), tmp_path)
