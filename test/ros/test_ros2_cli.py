@@ -184,6 +184,16 @@ def test_pkg_executables_and_prefix(ws):
     assert (ws.share / "launch" / "twin.launch.py").is_file()
 
 
+def test_cli_commands_of_the_install_find_the_shipped_wells(ws):
+    """`drill-twin simulate` and `torque-drag` by well name, run from the colcon install (they failed there)."""
+    out = ws.run("ros2 run drill_twin drill-twin simulate --duration 0.2 --no-progress --set well.survey=build_hold_25 "
+                 "--set well.inclination_deg=25 && ros2 run drill_twin drill-twin torque-drag --well build_hold_65 "
+                 "--wob-n 20000 --bit-torque-n-m 3000", timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "well build_hold_25: 20 samples" in out.stdout, out.stdout  # well.name followed well.survey
+    assert "build_hold_65" in out.stdout.split("well build_hold_25", 1)[1], out.stdout
+
+
 def test_sim_node_help_prints_usage_without_starting(ws):
     out = ws.run("ros2 run drill_twin sim_node --help", timeout=30)
     assert out.returncode == 0, out.stdout + out.stderr
