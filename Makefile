@@ -29,6 +29,7 @@ $(STAMP): setup.py package.xml
 
 ## Add the ros2 command line to the venv (only where ../shared/ros2cli exists; re-run only when its wheels change).
 ros2cli: $(TEST_DEPS)
+	@test -f $(ROS2CLI)/install.sh || echo "$(ROS2CLI) is absent: no ros2 CLI installed, its tests will be skipped"
 
 $(ROS2CLI_STAMP): $(STAMP) $(wildcard $(ROS2CLI)/*.whl $(ROS2CLI)/install.sh)
 	bash $(ROS2CLI)/install.sh $(abspath $(VENV))
