@@ -209,10 +209,14 @@ def test_twin_starts_in_the_namespace(twin):
 
 
 def test_topic_hz_is_100(ws, twin):
-    out = ws.run(f"timeout -s INT {6 * SLACK:.0f} ros2 topic hz {NS}/bit/angular_velocity --window 200; true",
-                 timeout=10 + 6)
-    rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", out.stdout)]
-    assert rates, out.stdout + out.stderr
+    log = ws.base / "hz.log"
+    proc = ws.start(f"ros2 topic hz {NS}/bit/angular_velocity --window 200", log)
+    try:  # until three 1-s reports (discovery of a fresh CLI process can take seconds on a loaded machine)
+        _wait_for(log, r"(?s)(average rate: .*){3}", 20, proc)
+    finally:
+        _interrupt(proc)
+    rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", log.read_text())]
+    assert rates, log.read_text()
     print(f"ros2 topic hz: {rates}")
     assert abs(rates[-1] - 100.0) < 5.0, rates
 
