@@ -27,7 +27,7 @@ from drill_twin.ros import conversions as C
 ROOT = Path(__file__).resolve().parents[2]
 VENV_BIN = Path(sys.executable).parent
 SHARED_ROS2CLI = ROOT.parent / "shared" / "ros2cli"
-DOMAIN_ID = 200 + os.getpid() % 30  # 200..229: per process, clear of the other modules' ranges
+DOMAIN_ID = 220 + os.getpid() % 13  # 220..232 (Fast DDS allows up to 232): per process, clear of the others
 NS = "/rigT"
 NODE = f"{NS}/drill_twin"
 LATCHED = "--qos-durability transient_local --qos-reliability reliable --full-length"  # twin/config: latched, long

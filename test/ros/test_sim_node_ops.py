@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # before rclpy is initialised anywhere
-DOMAIN_ID = 200 + os.getpid() % 30  # 200..229, shared with test_ros2_cli (same process, never at the same time)
+DOMAIN_ID = 220 + os.getpid() % 13  # 220..232, shared with test_ros2_cli (same process, never at once)
 
 import re  # noqa: E402
 import subprocess  # noqa: E402
