@@ -16,6 +16,7 @@ from typing import Any, Mapping
 import yaml
 
 from . import __version__
+from .core.derived import follow_survey_name
 from .core.errors import ParameterError
 from .core.params import Config, validate
 from .core.settings import flatten_mapping, nested, replace_dotted
@@ -26,22 +27,11 @@ PARAMS_SECTION = "/**/drill_twin"
 
 
 def package_share() -> Path:
-    """The package's data directory: the source tree's root, or ``<prefix>/share/drill_twin`` when installed."""
-    src = Path(__file__).resolve().parent.parent
-    if (src / "config" / "default.yaml").is_file():
-        return src
-    import sys
+    """The package's data directory: the source tree's root, or ``<prefix>/share/drill_twin`` when installed
+    (search order: :mod:`drill_twin.core.shipped`)."""
+    from .core.shipped import share_dir
 
-    for prefix in (Path(sys.prefix), ):
-        cand = prefix / "share" / NODE_NAME
-        if (cand / "config").is_dir():
-            return cand
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory(NODE_NAME))
-    except Exception:  # noqa: BLE001 - ament_index raises several types when the package is unknown
-        return src
+    return share_dir()
 
 
 def default_config_path() -> Path:
@@ -84,8 +74,8 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         where = f"line {mark.line + 1}" if mark is not None else "unknown line"
         raise ParameterError(str(p), where, "valid YAML", str(getattr(exc, "problem", exc))) from None
     values = flatten_mapping(parameters_section(doc, str(p)))
-    values.update(overrides or {})
-    cfg = replace_dotted(Config(), values)
+    from_file = follow_survey_name(replace_dotted(Config(), values), Config())
+    cfg = follow_survey_name(replace_dotted(from_file, overrides or {}), from_file)  # well.name follows well.survey
     return validate(cfg)
 
 
