@@ -17,6 +17,7 @@ EXTRAS = {
         "ros-jazzy-common-interfaces",
         "ros-jazzy-rmw-fastrtps-cpp",
         "ros-jazzy-rosgraph-msgs",
+        "aiohttp>=3.9",  # the live dashboard's web server and WebSocket (drill-twin dashboard)
     ],
     # dask.distributed, for `drill-twin sweep --dask ADDRESS` (sweeps beyond one machine)
     "dask": ["dask>=2024.1", "distributed>=2024.1"],
@@ -31,6 +32,8 @@ EXTRAS = {
         "colcon-ros",
         "colcon-python-setup-py",
         "ros-jazzy-ament-package",
+        # drives Debian's /usr/bin/chromium in the dashboard's browser tests (no browser download)
+        "playwright>=1.40",
     ],
 }
 
@@ -38,6 +41,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
+    package_data={"drill_twin.dashboard": ["static/*.html", "static/*.js", "static/*.css", "static/vendor/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
@@ -67,6 +71,7 @@ setup(
             "sim_node = drill_twin.ros.sim_node:main",
             "recorder_node = drill_twin.ros.recorder_node:main",
             "player_node = drill_twin.ros.player_node:main",
+            "dashboard_node = drill_twin.ros.dashboard_node:main",
         ],
     },
 )

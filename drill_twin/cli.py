@@ -14,7 +14,7 @@ import sys
 from . import __version__
 from .core.errors import DrillTwinError
 
-VERBS = ("run", "simulate", "torque_drag", "sweep", "replay", "resimulate", "recover")
+VERBS = ("run", "simulate", "torque_drag", "sweep", "replay", "resimulate", "recover", "dashboard")
 
 
 def build_parser() -> argparse.ArgumentParser:

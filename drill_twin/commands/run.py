@@ -12,6 +12,8 @@ import signal
 import sys
 import threading
 
+from .dashboard import add_options as add_dashboard_options
+
 RECORDER_MODULE = "drill_twin.ros.recorder_node"
 
 
@@ -23,6 +25,10 @@ def register(sub) -> None:
                    help="override one setting, e.g. --set bit.wob_n=30000 (repeatable)")
     p.add_argument("--record", metavar="OUT.mcap", help=f"also record every topic (needs {RECORDER_MODULE})")
     p.add_argument("--namespace", default="", metavar="NS", help="ROS namespace of the twin, e.g. /rig7")
+    p.add_argument("--dashboard", nargs="?", type=int, const=-1, default=None, metavar="PORT",
+                   help="also serve the live web page (drill-twin dashboard) in this process, on PORT "
+                        "(default: the dashboard's port setting)")
+    add_dashboard_options(p, prefix="dashboard-")
     p.set_defaults(func=run)
 
 
@@ -40,6 +46,21 @@ def _recorder(path: str, namespace: str, context):
         raise ParameterError("--record", path, f"a build that ships {RECORDER_MODULE}") from None
     return module.RecorderNode(context=context, namespace=namespace or None,
                                parameter_overrides=[Parameter("output", value=str(path))])
+
+
+def _dashboard(args, context):
+    """The dashboard node in the twin's namespace, with the --dashboard-* options (None without --dashboard)."""
+    if args.dashboard is None:
+        return None
+    from ..dashboard.settings import DashboardSettings
+    from ..ros.dashboard_node import DashboardNode
+    from .dashboard import overrides
+
+    port = DashboardSettings().port if args.dashboard < 0 else args.dashboard
+    params = overrides(args.dashboard_host, port, args.dashboard_read_only, args.dashboard_update_rate)
+    node = DashboardNode(context=context, namespace=args.namespace or None, parameter_overrides=params)
+    print(f"dashboard: {node.server.url}", flush=True)
+    return node
 
 
 def _resume_when_recording(twin, recorder, namespace: str | None, timeout_s: float = 10.0):
@@ -105,6 +126,9 @@ def run(args) -> int:
             recorder = _recorder(args.record, args.namespace, twin.context)
             nodes.append(recorder)
             resume = _resume_when_recording(twin, recorder, args.namespace)
+        dashboard = _dashboard(args, twin.context)
+        if dashboard is not None:
+            nodes.append(dashboard)
         for node in nodes:
             executor.add_node(node)
 

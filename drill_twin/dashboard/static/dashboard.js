@@ -1,0 +1,294 @@
+// drill_twin live dashboard: frames from /ws (see drill_twin/dashboard/model.py), drawn with uPlot and canvas.
+// Units on the page: rpm, kN, kN·m, mm; the server converts from the SI of the topics.
+"use strict";
+
+const COLORS = { td: "#1565c0", bit: "#c62828", trail: [21, 101, 192], hole: "#5d4037", force: "#d84315" };
+const LEVEL_NAMES = { 0: "OK", 1: "WARN", 2: "ERROR" };
+
+// State of the page, also read by the browser tests.
+const dash = window.dashboard = {
+  frames: 0, rowsReceived: 0, connected: false, reconnects: 0, lastFrame: null,
+  rows: [[], [], [], [], []], orbit: [[], [], []], historyS: 30, trailS: 2, controls: true,
+  speedChart: null, torqueChart: null, nextId: 1,
+};
+
+const $ = (id) => document.getElementById(id);
+const fmt = (v, d = 1) => {
+  if (v === null || v === undefined || !isFinite(v)) return "n/a";
+  const s = Number(v).toFixed(d);
+  return Number(s) === 0 ? Number(0).toFixed(d) : s;  // no "-0.0"
+};
+
+function chartOpts(title, series) {
+  return {
+    width: 600, height: 220, title: "",
+    scales: { x: { time: false, range: (u, min, max) => [Math.max(0, max - dash.historyS), Math.max(max, dash.historyS * 0.01)] } },
+    axes: [{ label: "twin time [s]" }, { label: title }],
+    series: [{ label: "t [s]" }].concat(series.map(([label, stroke]) => ({ label, stroke, width: 1.5 }))),
+    legend: { live: false },
+    cursor: { show: false },
+  };
+}
+
+function makeCharts() {
+  const w = Math.max(400, $("charts-panel").clientWidth - 20);
+  const so = chartOpts("rpm", [["top drive [rpm]", COLORS.td], ["bit [rpm]", COLORS.bit]]);
+  const to = chartOpts("kN·m", [["surface torque [kN·m]", COLORS.td], ["bit torque [kN·m]", COLORS.bit]]);
+  so.width = to.width = w;
+  dash.speedChart = new uPlot(so, [[], [], []], $("speed-chart"));
+  dash.torqueChart = new uPlot(to, [[], [], []], $("torque-chart"));
+}
+
+// -- data ------------------------------------------------------------------------------------------------------
+function appendColumns(store, cols, keepS) {
+  const t = store[0];
+  const last = t.length ? t[t.length - 1] : -Infinity;
+  const n = cols[0].length;
+  for (let i = 0; i < n; i++) {
+    if (cols[0][i] <= last) continue;  // already have it (history overlaps the first frame)
+    for (let c = 0; c < store.length; c++) store[c].push(cols[c][i]);
+  }
+  if (t.length) {
+    const cut = t[t.length - 1] - keepS;
+    let k = 0;
+    while (k < t.length && t[k] < cut) k++;
+    if (k > 0) for (let c = 0; c < store.length; c++) store[c].splice(0, k);
+  }
+  return n;
+}
+
+function handleFrame(f) {
+  if (f.type === "reply") return showReply(f);
+  dash.historyS = f.history_s; dash.trailS = f.trail_s;
+  if (f.clear) { dash.rows = [[], [], [], [], []]; dash.orbit = [[], [], []]; }
+  dash.rowsReceived += appendColumns(dash.rows, f.rows, dash.historyS);
+  appendColumns(dash.orbit, f.orbit, dash.trailS);
+  dash.frames += 1;
+  dash.lastFrame = f;
+  setControls(f.controls, f.geometry);
+  for (const ev of f.events || []) showStatus(ev.kind, ev.text);
+  render(f);
+}
+
+// -- drawing ---------------------------------------------------------------------------------------------------
+function render(f) {
+  const r = dash.rows;
+  dash.speedChart.setData([r[0], r[1], r[2]]);
+  dash.torqueChart.setData([r[0], r[3], r[4]]);
+  drawOrbit(f);
+  drawProfile(f);
+  renderBanner(f);
+  renderMetrics(f);
+  renderHeader(f);
+}
+
+function renderHeader(f) {
+  const conn = $("conn");
+  const live = !f.stale;
+  conn.dataset.state = live ? "live" : "silent";
+  conn.textContent = live ? "live" : (f.age_s === null ? "waiting for the twin…" : `no data from the twin for ${fmt(f.age_s, 0)} s`);
+  $("well").textContent = "well: " + (f.geometry ? f.geometry.well : "?");
+  const t = dash.rows[0];
+  $("twin-time").textContent = "t = " + (t.length ? fmt(t[t.length - 1], 1) + " s" : "–");
+  const lp = f.loop;
+  $("loop").textContent = lp ? (lp.paused ? "PAUSED" : `RTF ${fmt(lp.rtf, 2)}`) : "";
+  $("pause").textContent = lp && lp.paused ? "Resume" : "Pause";
+}
+
+function renderBanner(f) {
+  const b = $("regime-banner");
+  const v = f.vibration;
+  if (!v || f.stale) {
+    b.dataset.level = "-1";
+    b.dataset.regime = v ? v.regime : "";
+    b.textContent = v ? `NO DATA (last: ${v.regime.replace(/_/g, "-")})` : "NO DATA";
+    return;
+  }
+  b.dataset.level = String(v.level);
+  b.dataset.regime = v.regime;
+  b.textContent = v.regime.replace(/_/g, "-").toUpperCase();
+  const sub = document.createElement("span");
+  sub.className = "sub";
+  sub.textContent = `${LEVEL_NAMES[v.level] || v.level}` + (v.message && v.message !== v.regime ? `: ${v.message}` : "");
+  b.appendChild(sub);
+}
+
+function renderMetrics(f) {
+  const v = f.vibration;
+  if (!v) return;
+  $("m-severity").textContent = fmt(v.severity, 2);
+  $("m-stuck").textContent = v.stuck_fraction === null ? "n/a" : fmt(100 * v.stuck_fraction, 0) + " %";
+  $("m-impacts").textContent = `${fmt(v.impacts_low_per_min, 1)} / ${fmt(v.impacts_high_per_min, 1)} /min`;
+  $("m-whirl").textContent = v.whirl + (v.whirl_rate_rpm === null ? "" : ` (${fmt(v.whirl_rate_rpm, 0)} rpm)`);
+  $("m-force").textContent = f.force_kn ? fmt(Math.hypot(f.force_kn[0], f.force_kn[1]), 2) + " kN" : "no contact";
+  const sp = f.setpoints;
+  if (sp) {
+    $("sp-rpm").textContent = `${fmt(sp.rotary_speed_rpm, 1)} / ${fmt(sp.target_rotary_speed_rpm, 1)} rpm`;
+    $("sp-wob").textContent = `${fmt(sp.wob_kn, 1)} / ${fmt(sp.target_wob_kn, 1)} kN`;
+    $("sp-rejected").textContent = String(sp.rejected) + (sp.command_timeout ? " (command timeout: WOB off)" : "");
+  }
+}
+
+function drawOrbit(f) {
+  const cv = $("orbit"), g = cv.getContext("2d");
+  const W = cv.width, H = cv.height, cx = W / 2, cy = H / 2;
+  g.clearRect(0, 0, W, H);
+  const geo = f.geometry || { hole_mm: 241.3, collar_mm: 177.8 };
+  const rh = geo.hole_mm / 2, rc = geo.collar_mm / 2, clear = rh - rc;
+  const s = (Math.min(W, H) / 2 - 22) / rh;  // px per mm
+  const X = (x) => cx + x * s, Y = (y) => cy - y * s;  // y toward the high side = up
+  g.fillStyle = "#d7ccc8"; g.fillRect(0, 0, W, H);  // formation
+  g.beginPath(); g.arc(cx, cy, rh * s, 0, 2 * Math.PI); g.fillStyle = "#eceff1"; g.fill();
+  g.lineWidth = 2; g.strokeStyle = COLORS.hole; g.stroke();
+  g.setLineDash([4, 4]); g.lineWidth = 1; g.strokeStyle = "#90a4ae";
+  g.beginPath(); g.arc(cx, cy, clear * s, 0, 2 * Math.PI); g.stroke(); g.setLineDash([]);
+  // low side marker
+  g.fillStyle = "#4e342e"; g.font = "bold 12px sans-serif"; g.textAlign = "center";
+  g.fillText("LOW SIDE", cx, H - 5); g.fillText("high side", cx, 13);
+  g.beginPath(); g.moveTo(cx - 7, Y(-rh) + 1); g.lineTo(cx + 7, Y(-rh) + 1); g.lineTo(cx, Y(-rh) + 10); g.fill();
+  const o = dash.orbit, n = o[0].length;
+  if (n) {
+    const x = o[1][n - 1], y = o[2][n - 1];
+    g.beginPath(); g.arc(X(x), Y(y), rc * s, 0, 2 * Math.PI);
+    g.fillStyle = "rgba(96,125,139,0.35)"; g.fill(); g.strokeStyle = "#455a64"; g.lineWidth = 1.5; g.stroke();
+    const tEnd = o[0][n - 1];
+    g.lineWidth = 2;
+    for (let i = 1; i < n; i++) {  // fading trail of the BHA centre
+      const a = Math.max(0, 1 - (tEnd - o[0][i]) / dash.trailS);
+      g.strokeStyle = `rgba(${COLORS.trail.join(",")},${a.toFixed(3)})`;
+      g.beginPath(); g.moveTo(X(o[1][i - 1]), Y(o[2][i - 1])); g.lineTo(X(o[1][i]), Y(o[2][i])); g.stroke();
+    }
+    g.beginPath(); g.arc(X(x), Y(y), 3, 0, 2 * Math.PI); g.fillStyle = "#0d47a1"; g.fill();
+    if (f.force_kn) drawForce(g, X, Y, x, y, rc, s, f.force_kn);
+  }
+  $("orbit-legend").textContent = `hole Ø ${fmt(geo.hole_mm, 1)} mm, collar Ø ${fmt(geo.collar_mm, 1)} mm, ` +
+    `radial clearance ${fmt(clear, 1)} mm (dashed: where the collar centre touches the wall)`;
+}
+
+function drawForce(g, X, Y, x, y, rc, s, fkn) {
+  const fmag = Math.hypot(fkn[0], fkn[1]);
+  if (!(fmag > 0)) return;
+  const r = Math.hypot(x, y) || 1;
+  const px = x + rc * x / r, py = y + rc * y / r;  // contact point on the collar, toward the wall
+  const len = 25 + 60 * Math.min(1, Math.log10(1 + fmag) / 2);  // 1 kN ~ 34 px, 100 kN and up: 85 px
+  const ux = fkn[0] / fmag, uy = fkn[1] / fmag;
+  const x1 = X(px), y1 = Y(py), x2 = x1 + ux * len, y2 = y1 - uy * len;
+  g.strokeStyle = g.fillStyle = COLORS.force; g.lineWidth = 3;
+  g.beginPath(); g.moveTo(x1, y1); g.lineTo(x2, y2); g.stroke();
+  const a = Math.atan2(y2 - y1, x2 - x1);
+  g.beginPath(); g.moveTo(x2, y2);
+  g.lineTo(x2 - 10 * Math.cos(a - 0.4), y2 - 10 * Math.sin(a - 0.4));
+  g.lineTo(x2 - 10 * Math.cos(a + 0.4), y2 - 10 * Math.sin(a + 0.4)); g.fill();
+  g.font = "bold 12px sans-serif"; g.textAlign = "left";
+  g.fillText(`${fmt(fmag, 1)} kN`, x2 + 4, y2 - 4);
+}
+
+function drawProfile(f) {
+  const cv = $("profile"), g = cv.getContext("2d");
+  const W = cv.width, H = cv.height, L = 46, R = 10, T = 14, B = 30;
+  g.clearRect(0, 0, W, H);
+  g.font = "12px sans-serif"; g.fillStyle = "#555"; g.textAlign = "center";
+  const p = f.string;
+  if (!p || !p.rpm.length) {
+    cv.dataset.state = "absent";
+    g.fillText("string/joint_states is not published", W / 2, H / 2 - 8);
+    g.fillText("(this twin has no per-element string model)", W / 2, H / 2 + 10);
+    return;
+  }
+  cv.dataset.state = f.string_stale ? "stale" : "live";
+  const n = p.rpm.length;
+  const depth = p.depth_m || p.rpm.map((_, i) => i + 0.5);
+  const dMax = p.depth_m && f.geometry ? f.geometry.pipe_length_m : n;
+  const vals = p.rpm.filter((v) => v !== null);
+  const vMax = Math.max(10, ...vals.map(Math.abs)) * 1.1, vMin = Math.min(0, ...vals) * 1.1;
+  const X = (v) => L + (v - vMin) / (vMax - vMin) * (W - L - R), Y = (d) => T + d / dMax * (H - T - B);
+  g.strokeStyle = "#ccc"; g.strokeRect(L, T, W - L - R, H - T - B);
+  g.fillText(`speed [rpm] (0 … ${fmt(vMax, 0)})`, (L + W - R) / 2, H - 4);
+  g.textAlign = "right";
+  g.fillText("0", L - 4, T + 10); g.fillText(fmt(dMax, 0), L - 4, H - B);
+  g.save(); g.translate(12, (T + H - B) / 2); g.rotate(-Math.PI / 2); g.textAlign = "center";
+  g.fillText(p.depth_m ? "depth [m]" : "element", 0, 0); g.restore();
+  g.strokeStyle = f.string_stale ? "#999" : COLORS.td; g.lineWidth = 2; g.beginPath();
+  let started = false;
+  for (let i = 0; i < n; i++) {
+    if (p.rpm[i] === null) continue;
+    if (!started) { g.moveTo(X(p.rpm[i]), Y(depth[i])); started = true; } else g.lineTo(X(p.rpm[i]), Y(depth[i]));
+  }
+  g.stroke();
+}
+
+// -- controls --------------------------------------------------------------------------------------------------
+let controlsSet = null, rangesSet = false;
+function setControls(enabled, geo) {
+  if (controlsSet !== enabled) {
+    controlsSet = enabled;
+    $("controls").disabled = !enabled;
+    $("readonly-note").hidden = enabled;
+  }
+  if (geo && !rangesSet) {
+    rangesSet = true;
+    $("rpm-slider").max = String(geo.max_rpm);
+    $("rpm-slider").value = String(geo.rotary_speed_rpm);
+    $("rpm-input").value = String(geo.rotary_speed_rpm);
+    $("wob-slider").max = String(Math.max(100, 2 * geo.wob_kn));
+    $("wob-slider").value = String(geo.wob_kn);
+    $("wob-input").value = String(geo.wob_kn);
+  }
+}
+
+function showStatus(kind, text) {
+  const s = $("cmd-status");
+  s.dataset.kind = kind;
+  s.textContent = text;
+}
+
+function showReply(f) {
+  showStatus(f.ok ? "sent" : "error", f.text);
+}
+
+function send(req) {
+  if (!dash.ws || dash.ws.readyState !== WebSocket.OPEN) { showStatus("error", "not connected to the dashboard server"); return; }
+  req.id = dash.nextId++;
+  dash.ws.send(JSON.stringify(req));
+}
+
+function setFromInput(inputId, what, unit) {
+  const raw = $(inputId).value.trim();
+  const v = Number(raw);
+  if (raw === "" || !isFinite(v)) { showStatus("error", `'${raw}' is not a number of ${unit}`); return; }
+  send({ op: "set", what, value: v });
+}
+
+function wireControls() {
+  $("rpm-set").onclick = () => setFromInput("rpm-input", "rotary_speed_rpm", "rpm");
+  $("wob-set").onclick = () => setFromInput("wob-input", "wob_kn", "kN");
+  $("rpm-input").onkeydown = (e) => { if (e.key === "Enter") $("rpm-set").click(); };
+  $("wob-input").onkeydown = (e) => { if (e.key === "Enter") $("wob-set").click(); };
+  $("rpm-slider").onchange = () => { $("rpm-input").value = $("rpm-slider").value; $("rpm-set").click(); };
+  $("wob-slider").onchange = () => { $("wob-input").value = $("wob-slider").value; $("wob-set").click(); };
+  $("pause").onclick = () => {
+    const paused = dash.lastFrame && dash.lastFrame.loop && dash.lastFrame.loop.paused;
+    send({ op: "call", service: "pause", data: !paused });
+  };
+  $("reset").onclick = () => send({ op: "call", service: "reset" });
+}
+
+// -- connection ------------------------------------------------------------------------------------------------
+function connect() {
+  const ws = new WebSocket(`ws://${location.host}/ws`);
+  dash.ws = ws;
+  ws.onopen = () => { dash.connected = true; };
+  ws.onmessage = (e) => handleFrame(JSON.parse(e.data));
+  ws.onclose = () => {
+    dash.connected = false;
+    const c = $("conn");
+    c.dataset.state = "disconnected";
+    c.textContent = "dashboard server unreachable: reconnecting…";
+    dash.reconnects += 1;
+    setTimeout(connect, 1000);
+  };
+}
+
+makeCharts();
+wireControls();
+connect();

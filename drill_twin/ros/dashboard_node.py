@@ -1,0 +1,158 @@
+"""``dashboard_node``: a live web page of the twin, fed only by the topic contract (node ``drill_twin_dashboard``).
+
+It subscribes to the state topics, ``twin/config``, ``string/joint_states`` (when the twin publishes it) and the
+twin's ``/diagnostics`` and ``/rosout`` lines, so it works the same on a live twin, on a twin in another namespace
+(start it in that namespace) and on ``drill-twin replay``. The page's controls publish ``cmd/rotary_speed`` and
+``cmd/wob`` (SI) and call ``pause`` / ``reset``; a rejection is shown with the twin's own WARN text from /rosout.
+Settings: :class:`drill_twin.dashboard.settings.DashboardSettings`. Page and server: :mod:`drill_twin.dashboard`.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import sys
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import Log
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+from ..dashboard.model import RPM_PER_RAD_S, DashboardModel
+from ..dashboard.server import DashboardServer
+from ..dashboard.settings import NODE_NAME, DashboardSettings
+from . import conversions as C
+from .params_bridge import declare_settings, read_settings, unknown_overrides
+
+#: The per-element string topic of the distributed model (issue 10): one joint per pipe element, top-down.
+STRING_TOPIC = ("string/joint_states", JointState)
+WARN = 30
+
+
+def _t(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _status_values(status) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+class DashboardNode(Node):
+    """Subscribes to the twin of its namespace, serves the page; :attr:`server` has the URL once started."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        names = declare_settings(self, DashboardSettings())
+        for name in unknown_overrides(self, names):
+            self.get_logger().warn(f"parameter '{name}' from the command line/params file is not a setting")
+        s = self.settings = read_settings(self, DashboardSettings(), names)
+        self.model = DashboardModel(s.history_s, s.trail_s, s.stale_s, controls=s.controls_enabled)
+        ns = self.get_namespace().rstrip("/")
+        self._twin_fqn = f"{ns}/{s.twin_node}"
+        self._twin_logger = self._twin_fqn.lstrip("/").replace("/", ".")
+        state_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        feeds = {"bha/lateral_position": self._on_position, "contact/wrench": self._on_contact,
+                 "drive/joint_states": self._on_drive, "vibration/state": self._on_vibration}
+        for topic, msg_type in C.STATE_TOPICS:
+            if topic in feeds:
+                self.create_subscription(msg_type, topic, feeds[topic], state_qos)
+        self.create_subscription(STRING_TOPIC[1], STRING_TOPIC[0], self._on_string, state_qos)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(C.CONFIG_TOPIC[1], C.CONFIG_TOPIC[0], lambda m: self.model.set_config(m.data),
+                                 latched)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        self.create_subscription(Log, "/rosout", self._on_rosout, 50)
+        self._cmd_pubs = self._srv_clients = None
+        if s.controls_enabled:
+            self._cmd_pubs = {"rotary_speed_rpm": self.create_publisher(Float64, "cmd/rotary_speed", 10),
+                         "wob_kn": self.create_publisher(Float64, "cmd/wob", 10)}
+            self._srv_clients = {"pause": self.create_client(SetBool, "pause"),
+                             "reset": self.create_client(Trigger, "reset")}
+        self.server = DashboardServer(self.model, self._command if s.controls_enabled else None, s.host, s.port,
+                                      s.update_rate_hz)
+        self.server.start()  # DashboardError (port in use): the caller reports it
+        mode = "" if s.controls_enabled else " (read-only)"
+        self.get_logger().info(f"dashboard of {self._twin_fqn} on {self.server.url}{mode}")
+
+    def destroy_node(self) -> None:
+        self.server.stop()
+        super().destroy_node()
+
+    # -- topics in -------------------------------------------------------------------------------------------------
+    def _on_position(self, m) -> None:
+        self.model.add_position(_t(m), m.point.x, m.point.y)
+
+    def _on_contact(self, m) -> None:
+        self.model.set_contact(m.wrench.force.x, m.wrench.force.y)
+
+    def _on_drive(self, m) -> None:
+        if len(m.velocity) >= 2 and len(m.effort) >= 2:
+            self.model.add_drive(_t(m), m.velocity[0], m.velocity[1], m.effort[0], m.effort[1])
+
+    def _on_vibration(self, m) -> None:
+        for st in m.status:
+            if st.name == C.VIBRATION_STATUS_NAME:
+                self.model.set_vibration(int.from_bytes(st.level, "little") if isinstance(st.level, bytes)
+                                         else int(st.level), st.message, _status_values(st))
+
+    def _on_string(self, m) -> None:
+        self.model.set_string(list(m.velocity), list(m.name))
+
+    def _on_diagnostics(self, m) -> None:
+        found = {st.name.rsplit(": ", 1)[-1]: _status_values(st) for st in m.status
+                 if st.name.startswith(self._twin_fqn + ": ")}
+        if found:
+            self.model.set_diagnostics(found.get("setpoints"), found.get("loop"))
+
+    def _on_rosout(self, m) -> None:
+        if m.name == self._twin_logger and m.level >= WARN and " rejected" in m.msg:
+            self.model.add_event("rejected", m.msg)
+
+    # -- commands from the page (web server thread) ------------------------------------------------------------
+    def _command(self, op: str, what: str, value):
+        if op == "set":
+            si = value / RPM_PER_RAD_S if what == "rotary_speed_rpm" else value * 1e3
+            self._cmd_pubs[what].publish(Float64(data=si))
+            topic = "cmd/rotary_speed" if what == "rotary_speed_rpm" else "cmd/wob"
+            return True, f"{topic} = {si:.6g} {'rad/s' if 'speed' in topic else 'N'} sent"
+        client = self._srv_clients[what]
+        if not client.service_is_ready():
+            return False, f"service {client.srv_name} is not available (is the twin running?)"
+        req = SetBool.Request(data=bool(value)) if what == "pause" else Trigger.Request()
+        out: concurrent.futures.Future = concurrent.futures.Future()
+
+        def done(fut) -> None:
+            res = fut.result()
+            out.set_result((False, f"{client.srv_name}: no response") if res is None
+                           else (bool(res.success), f"{client.srv_name}: {res.message}"))
+
+        client.call_async(req).add_done_callback(done)
+        return out
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node, rc = None, 0
+    try:
+        node = DashboardNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:  # noqa: BLE001 - a bad setting or a port in use: say why and exit non-zero
+        rclpy.logging.get_logger(NODE_NAME).fatal(f"cannot start the dashboard: {exc}")
+        rc = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
