@@ -119,7 +119,10 @@ class DashboardServer:
     def _app(self) -> web.Application:
         app = web.Application()
         root = static_dir()
-        app.router.add_get("/", lambda _r: web.FileResponse(root / "index.html"))
+        async def index(_request: web.Request) -> web.FileResponse:
+            return web.FileResponse(root / "index.html")
+
+        app.router.add_get("/", index)
         app.router.add_get("/ws", self._ws)
         app.router.add_static("/static/", root)
         return app

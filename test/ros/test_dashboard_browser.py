@@ -1,0 +1,250 @@
+"""The dashboard in a real browser (Debian's headless chromium, driven by playwright) against a running twin.
+
+One twin and one dashboard in this process (own Context and domain id); the page is opened once and kept across
+the tests, as a user would: charts receive the twin's data and move, the banner follows vibration/state, the rpm
+control changes the twin's top-drive speed (read back from drive/joint_states), an invalid value shows the twin's
+own rejection, pause/reset work, the page survives the twin and the server restarting, several tabs, read-only.
+"""
+from __future__ import annotations
+
+import os
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # before rclpy is initialised anywhere
+DOMAIN_ID = 215 + os.getpid() % 15  # 215..229: per process, clear of the other modules
+
+import math  # noqa: E402
+import time  # noqa: E402
+
+import pytest  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from drill_twin.ros.dashboard_node import DashboardNode  # noqa: E402
+from drill_twin.ros.sim_node import SimNode  # noqa: E402
+
+from dashboard_helpers import launch_browser  # noqa: E402
+from ros_helpers import Collector, RosHarness, twin_config, wait_until  # noqa: E402
+
+RPM = 30.0 / math.pi
+LEVEL_RGB = {0: "rgb(46, 125, 50)", 1: "rgb(239, 143, 0)", 2: "rgb(198, 40, 40)", -1: "rgb(120, 144, 156)"}
+
+
+class Rig:
+    """The twin (replaceable: the restart test), the dashboard, the probe's collectors."""
+
+    def __init__(self, ros: RosHarness) -> None:
+        self.ros = ros
+        self.twin = self.start_twin()
+        self.dash = ros.add(DashboardNode(context=ros.context, parameter_overrides=[Parameter("port", value=0)]))
+        self.drive = Collector(ros.probe, JointState, "drive/joint_states", 500)
+        self.vib = Collector(ros.probe, DiagnosticArray, "vibration/state", 500)
+
+    def start_twin(self) -> SimNode:
+        return self.ros.add(SimNode(twin_config(**{"bit.wob_n": 40000.0}), context=self.ros.context))
+
+    def top_drive_rad_s(self) -> float | None:
+        m = self.drive.last()
+        return None if m is None else m.velocity[0]
+
+
+@pytest.fixture(scope="module")
+def rig():
+    ros = RosHarness(DOMAIN_ID)
+    r = Rig(ros)
+    yield r
+    ros.remove(r.dash)
+    ros.remove(r.twin)
+    ros.shutdown()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    pw = sync_playwright().start()
+    b = launch_browser(pw)
+    yield b
+    b.close()
+    pw.stop()
+
+
+@pytest.fixture(scope="module")
+def page(rig, browser):
+    p = browser.new_page(viewport={"width": 1400, "height": 900})
+    p.errors = []
+    p.on("pageerror", lambda e: p.errors.append(str(e)))
+    p.goto(rig.dash.server.url)
+    yield p
+    p.close()
+
+
+def js(page, expr):
+    return page.evaluate(expr)
+
+
+def wait_js(page, expr, timeout=5.0):
+    return wait_until(lambda: js(page, expr), timeout, 0.05)
+
+
+def vib_status(msg):
+    st = msg.status[0]
+    return st.level[0] if isinstance(st.level, bytes) else int(st.level), {kv.key: kv.value for kv in st.values}
+
+
+def test_charts_receive_the_twins_data_and_move(rig, page):
+    assert wait_js(page, "dashboard.rowsReceived > 100", 10.0)
+    x0 = js(page, "dashboard.speedChart.scales.x.max")
+    png0 = page.locator("#speed-chart canvas").screenshot()
+    time.sleep(1.0)
+    x1 = js(page, "dashboard.speedChart.scales.x.max")
+    assert 0.6 < x1 - x0 < 1.6  # the window scrolls with twin time (real time): about 1 s per s
+    assert page.locator("#speed-chart canvas").screenshot() != png0  # and the drawing changes
+    # The values on the page are the twin's: every chart row is a drive/joint_states sample converted to rpm, kN m.
+    rows = js(page, "dashboard.rows.map(c => c.slice(-50))")
+    sent = {(round(m.velocity[0] * RPM, 3), round(m.velocity[1] * RPM, 3), round(m.effort[0] / 1e3, 4),
+             round(m.effort[1] / 1e3, 4)) for m in rig.drive.msgs()}
+    page_rows = list(zip(rows[1], rows[2], rows[3], rows[4]))
+    assert len(page_rows) == 50 and all(r in sent for r in page_rows)
+    assert js(page, "dashboard.orbit[0].length") > 20  # the trail
+    assert js(page, "dashboard.torqueChart.data[0].length") == js(page, "dashboard.speedChart.data[0].length")
+    assert page.errors == []
+
+
+def test_page_updates_at_least_10_times_a_second(rig, page):
+    f0, t0 = js(page, "dashboard.frames"), time.monotonic()
+    time.sleep(3.0)
+    rate = (js(page, "dashboard.frames") - f0) / (time.monotonic() - t0)
+    assert rate >= 10.0, f"{rate:.1f} frames/s"
+
+
+def test_regime_banner_matches_vibration_state(rig, page):
+    def same():
+        level, values = vib_status(rig.vib.last())
+        b = js(page, "({r: document.getElementById('regime-banner').dataset.regime,"
+                     " l: document.getElementById('regime-banner').dataset.level,"
+                     " t: document.getElementById('regime-banner').textContent,"
+                     " bg: getComputedStyle(document.getElementById('regime-banner')).backgroundColor})")
+        ok = b["r"] == values["regime"] and int(b["l"]) == level
+        return (b, level, values) if ok else None
+
+    found = wait_until(same, 5.0, 0.05)
+    assert found, "banner never matched vibration/state"
+    b, level, values = found
+    assert b["t"].startswith(values["regime"].replace("_", "-").upper())
+    assert b["bg"] == LEVEL_RGB[level]
+    sev = float(values["stick_slip_severity"])
+    shown = float(page.inner_text("#m-severity"))
+    assert abs(shown - sev) < 0.1  # the 20-s window moves little in the time between the two reads
+
+
+def test_rpm_control_changes_the_top_drive_speed(rig, page):
+    page.fill("#rpm-input", "90")
+    page.click("#rpm-set")
+    assert wait_until(lambda: abs((rig.top_drive_rad_s() or 0.0) - 90.0 / RPM) < 1e-9, 5.0)
+    # the slider is a control too: moving it sends its value
+    page.evaluate("s = document.getElementById('rpm-slider'); s.value = '120';"
+                  " s.dispatchEvent(new Event('change'))")
+    assert wait_until(lambda: abs((rig.top_drive_rad_s() or 0.0) - 120.0 / RPM) < 1e-9, 5.0)
+    assert page.input_value("#rpm-input") == "120"
+    # the page shows the setpoint the twin reports on /diagnostics (1 Hz)
+    assert wait_until(lambda: page.inner_text("#sp-rpm").startswith("120.0 / 120.0"), 4.0)
+
+
+def test_invalid_value_shows_the_twins_rejection(rig, page):
+    before = rig.top_drive_rad_s()
+    page.fill("#rpm-input", "350")  # above drive.max_rotary_speed_rpm = 300
+    page.click("#rpm-set")
+    assert wait_until(lambda: page.get_attribute("#cmd-status", "data-kind") == "rejected", 5.0)
+    text = page.inner_text("#cmd-status")
+    reason = rig.twin.engine.last_rejection
+    assert reason.startswith("rotary_speed_rad_s = 36.65") and "31.4159" in reason  # 350 rpm > 300 rpm, in SI
+    assert text == f"cmd/rotary_speed rejected, last good setpoint kept: {reason}"  # the twin's own WARN line
+    time.sleep(0.2)
+    assert rig.top_drive_rad_s() == pytest.approx(before, abs=1e-12)
+    page.fill("#wob-input", "-5")
+    page.click("#wob-set")
+    assert wait_until(lambda: page.inner_text("#cmd-status").startswith("cmd/wob rejected"), 5.0)
+    assert rig.twin.engine.last_rejection in page.inner_text("#cmd-status")
+    page.fill("#rpm-input", "fast")  # not a number: the page says so itself, nothing is sent
+    page.click("#rpm-set")
+    assert page.inner_text("#cmd-status") == "'fast' is not a number of rpm"
+    assert page.get_attribute("#cmd-status", "data-kind") == "error"
+
+
+def test_pause_and_reset_buttons_call_the_twins_services(rig, page):
+    assert wait_until(lambda: page.inner_text("#pause") == "Pause", 3.0)
+    page.click("#pause")
+    assert wait_until(lambda: rig.twin.engine.paused, 5.0)
+    assert wait_until(lambda: "PAUSED" in page.inner_text("#loop"), 4.0)
+    assert page.inner_text("#cmd-status").endswith("pause: paused")
+    assert wait_until(lambda: page.inner_text("#pause") == "Resume", 2.0)
+    page.click("#pause")
+    assert wait_until(lambda: not rig.twin.engine.paused, 5.0)
+    page.click("#reset")
+    assert wait_until(lambda: "initial state restored" in page.inner_text("#cmd-status"), 5.0)
+
+
+def test_page_survives_the_twin_restarting(rig, page):
+    rig.ros.remove(rig.twin)
+    assert wait_until(lambda: page.get_attribute("#conn", "data-state") == "silent", 5.0)
+    assert page.get_attribute("#regime-banner", "data-level") == "-1"
+    assert page.inner_text("#regime-banner").startswith("NO DATA")
+    rig.twin = rig.start_twin()
+    n0 = js(page, "dashboard.rowsReceived")
+    assert wait_until(lambda: page.get_attribute("#conn", "data-state") == "live", 10.0)
+    assert wait_js(page, f"dashboard.rowsReceived > {n0 + 100}", 10.0)
+    page.fill("#rpm-input", "100")  # and the controls reach the new twin
+    page.click("#rpm-set")
+    assert wait_until(lambda: abs((rig.top_drive_rad_s() or 0.0) - 100.0 / RPM) < 1e-9, 5.0)
+    assert page.errors == []
+
+
+def test_page_reconnects_after_the_dashboard_server_restarts(rig, page):
+    port = rig.dash.server.port
+    rig.ros.remove(rig.dash)
+    assert wait_until(lambda: page.get_attribute("#conn", "data-state") == "disconnected", 5.0)
+    rig.dash = rig.ros.add(DashboardNode(context=rig.ros.context, parameter_overrides=[Parameter("port", value=port)]))
+    f0 = js(page, "dashboard.frames")
+    assert wait_js(page, f"dashboard.frames > {f0 + 20}", 10.0)
+    assert page.get_attribute("#conn", "data-state") == "live"
+    assert page.errors == []
+
+
+def test_several_tabs_at_once(rig, browser):
+    tabs = [browser.new_page() for _ in range(3)]
+    try:
+        for t in tabs:
+            t.goto(rig.dash.server.url)
+        assert all(wait_js(t, "dashboard.frames > 5", 10.0) for t in tabs)
+        f0 = [js(t, "dashboard.frames") for t in tabs]
+        t0 = time.monotonic()
+        time.sleep(2.0)
+        dt = time.monotonic() - t0
+        rates = [(js(t, "dashboard.frames") - f) / dt for t, f in zip(tabs, f0)]
+        assert min(rates) >= 10.0, rates
+        assert all(js(t, "dashboard.rowsReceived") > 100 for t in tabs)
+    finally:
+        for t in tabs:
+            t.close()
+
+
+def test_read_only_view_has_no_controls(rig, browser):
+    ro = rig.ros.add(DashboardNode(context=rig.ros.context, namespace="/",
+                                   parameter_overrides=[Parameter("port", value=0),
+                                                        Parameter("controls_enabled", value=False)]))
+    p = browser.new_page()
+    try:
+        p.goto(ro.server.url)
+        assert wait_js(p, "dashboard.rowsReceived > 10", 10.0)  # it shows the twin
+        assert p.is_disabled("#rpm-set") and p.is_disabled("#rpm-input") and p.is_disabled("#pause")
+        assert p.is_visible("#readonly-note")
+        before = rig.top_drive_rad_s()
+        # a hand-made command on the WebSocket is refused by the server too
+        p.evaluate("dashboard.ws.send(JSON.stringify({op: 'set', what: 'rotary_speed_rpm', value: 60, id: 99}))")
+        assert wait_until(lambda: "read-only" in p.inner_text("#cmd-status"), 3.0)
+        time.sleep(0.3)
+        assert rig.top_drive_rad_s() == pytest.approx(before, abs=1e-12)
+    finally:
+        p.close()
+        rig.ros.remove(ro)
