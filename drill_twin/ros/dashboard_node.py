@@ -115,20 +115,21 @@ class DashboardNode(Node):
     # -- commands from the page (web server thread) ------------------------------------------------------------
     def _command(self, op: str, what: str, value):
         if op == "set":
-            si = value / RPM_PER_RAD_S if what == "rotary_speed_rpm" else value * 1e3
-            self._cmd_pubs[what].publish(Float64(data=si))
-            topic = "cmd/rotary_speed" if what == "rotary_speed_rpm" else "cmd/wob"
-            return True, f"{topic} = {si:.6g} {'rad/s' if 'speed' in topic else 'N'} sent"
+            pub = self._cmd_pubs[what]
+            si, unit = (value / RPM_PER_RAD_S, "rad/s") if what == "rotary_speed_rpm" else (value * 1e3, "N")
+            pub.publish(Float64(data=si))
+            return True, f"{pub.topic_name} = {si:.6g} {unit} sent"
         client = self._srv_clients[what]
+        name = self.resolve_service_name(client.srv_name)
         if not client.service_is_ready():
-            return False, f"service {client.srv_name} is not available (is the twin running?)"
+            return False, f"service {name} is not available (is the twin running?)"
         req = SetBool.Request(data=bool(value)) if what == "pause" else Trigger.Request()
         out: concurrent.futures.Future = concurrent.futures.Future()
 
         def done(fut) -> None:
             res = fut.result()
-            out.set_result((False, f"{client.srv_name}: no response") if res is None
-                           else (bool(res.success), f"{client.srv_name}: {res.message}"))
+            out.set_result((False, f"{name}: no response") if res is None
+                           else (bool(res.success), f"{name}: {res.message}"))
 
         client.call_async(req).add_done_callback(done)
         return out
