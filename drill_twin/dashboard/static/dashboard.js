@@ -19,21 +19,27 @@ const fmt = (v, d = 1) => {
   return Number(s) === 0 ? Number(0).toFixed(d) : s;  // no "-0.0"
 };
 
-function chartOpts(title, series) {
-  return {
+function chartOpts(title, series, rightTitle) {
+  // rightTitle: the second series gets a scale and an axis of its own, on the right (bit torque is ~100x
+  // smaller than the surface torque).
+  const o = {
     width: 600, height: 220, title: "",
     scales: { x: { time: false, range: (u, min, max) => [Math.max(0, max - dash.historyS), Math.max(max, dash.historyS * 0.01)] } },
-    axes: [{ label: "twin time [s]" }, { label: title }],
-    series: [{ label: "t [s]" }].concat(series.map(([label, stroke]) => ({ label, stroke, width: 1.5 }))),
+    axes: [{ label: "twin time [s]" }, { label: title, scale: "y" }],
+    series: [{ label: "t [s]" }].concat(series.map(([label, stroke], i) =>
+      ({ label, stroke, width: 1.5, scale: rightTitle && i === 1 ? "y2" : "y" }))),
     legend: { live: false },
     cursor: { show: false },
   };
+  if (rightTitle) o.axes.push({ label: rightTitle, scale: "y2", side: 1, grid: { show: false }, stroke: series[1][1] });
+  return o;
 }
 
 function makeCharts() {
   const w = Math.max(400, $("charts-panel").clientWidth - 20);
   const so = chartOpts("rpm", [["top drive [rpm]", COLORS.td], ["bit [rpm]", COLORS.bit]]);
-  const to = chartOpts("kN·m", [["surface torque [kN·m]", COLORS.td], ["bit torque [kN·m]", COLORS.bit]]);
+  const to = chartOpts("surface kN·m", [["surface torque [kN·m]", COLORS.td], ["bit torque [kN·m], right axis", COLORS.bit]],
+                       "bit kN·m");
   so.width = to.width = w;
   dash.speedChart = new uPlot(so, [[], [], []], $("speed-chart"));
   dash.torqueChart = new uPlot(to, [[], [], []], $("torque-chart"));
@@ -160,9 +166,36 @@ function drawOrbit(f) {
     }
     g.beginPath(); g.arc(X(x), Y(y), 3, 0, 2 * Math.PI); g.fillStyle = "#0d47a1"; g.fill();
     if (f.force_kn) drawForce(g, X, Y, x, y, rc, s, f.force_kn);
+    drawInset(g, W, clear, s, o);
   }
   $("orbit-legend").textContent = `hole Ø ${fmt(geo.hole_mm, 1)} mm, collar Ø ${fmt(geo.collar_mm, 1)} mm, ` +
     `radial clearance ${fmt(clear, 1)} mm (dashed: where the collar centre touches the wall)`;
+}
+
+function drawInset(g, W, clear, s, o) {
+  // A magnified window around the collar centre: its trail against the clearance circle (where the collar touches
+  // the wall), zoomed so that the trail fills about half of it.
+  const R = 52, cx = W - R - 8, cy = R + 24, n = o[0].length, tEnd = o[0][n - 1];
+  const x0 = o[1][n - 1], y0 = o[2][n - 1];
+  let ext = 0.5;  // mm
+  for (let i = 0; i < n; i++) ext = Math.max(ext, Math.abs(o[1][i] - x0), Math.abs(o[2][i] - y0));
+  const k = R / (2 * ext);  // px per mm
+  g.save();
+  g.beginPath(); g.arc(cx, cy, R, 0, 2 * Math.PI); g.fillStyle = "rgba(255,255,255,0.95)"; g.fill();
+  g.strokeStyle = "#607d8b"; g.lineWidth = 1; g.stroke(); g.clip();
+  const X = (x) => cx + (x - x0) * k, Y = (y) => cy - (y - y0) * k;
+  g.setLineDash([4, 4]); g.strokeStyle = "#90a4ae"; g.lineWidth = 1.5;
+  g.beginPath(); g.arc(X(0), Y(0), clear * k, 0, 2 * Math.PI); g.stroke(); g.setLineDash([]);
+  g.lineWidth = 2;
+  for (let i = 1; i < n; i++) {
+    const a = Math.max(0, 1 - (tEnd - o[0][i]) / dash.trailS);
+    g.strokeStyle = `rgba(${COLORS.trail.join(",")},${a.toFixed(3)})`;
+    g.beginPath(); g.moveTo(X(o[1][i - 1]), Y(o[2][i - 1])); g.lineTo(X(o[1][i]), Y(o[2][i])); g.stroke();
+  }
+  g.fillStyle = "#0d47a1"; g.beginPath(); g.arc(cx, cy, 3, 0, 2 * Math.PI); g.fill();
+  g.restore();
+  g.fillStyle = "#4e342e"; g.font = "11px sans-serif"; g.textAlign = "center";
+  g.fillText(`trail ×${fmt(k / s, 0)} (${fmt(4 * ext, 1)} mm across)`, cx - 10, cy + R + 13);
 }
 
 function drawForce(g, X, Y, x, y, rc, s, fkn) {

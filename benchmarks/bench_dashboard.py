@@ -1,0 +1,166 @@
+"""Does the dashboard disturb the twin's timing? sim_node's pacing with and without an open dashboard, in one run.
+
+Phases of --duration s each, the twin (shipped default configuration: a stick-slip run) always in this process:
+  1. no dashboard;
+  2. the dashboard node in the twin's process (what `drill-twin run --dashboard` does), --tabs browser tabs open;
+  3. the dashboard in a process of its own (`drill-twin dashboard`), --tabs tabs open;
+  4. no dashboard again (the machine's noise floor may drift during the run).
+For each: ticks, overruns, skipped slots, p99 and max |period - nominal|, p99 wake-up lateness, the CPU of this
+process, and the frame rate each tab actually received. The tabs are headless Debian chromium (playwright), on
+the same 2-core machine as the twin, so the browser's own rendering competes for the CPU too.
+
+--screenshot PATH also saves the page (first tab) at the end of phase 2, for docs/.
+
+Usage: python benchmarks/bench_dashboard.py [--duration 30] [--tabs 3] [--domain-id 92] [--screenshot PNG]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "test" / "ros"))  # dashboard_helpers: chromium through playwright
+
+
+def pct(values, q: float) -> float:
+    import numpy as np
+
+    return float(np.percentile(values, q)) if len(values) else float("nan")
+
+
+class Tabs:
+    """``n`` headless chromium tabs on a URL, and the frames each received."""
+
+    def __init__(self, browser, url: str, n: int) -> None:
+        self.pages = [browser.new_page(viewport={"width": 1400, "height": 900}) for _ in range(n)]
+        for p in self.pages:
+            p.goto(url)
+        for p in self.pages:
+            p.wait_for_function("dashboard.rowsReceived > 50", timeout=30_000)
+
+    def frames(self) -> list[int]:
+        return [p.evaluate("dashboard.frames") for p in self.pages]
+
+    def close(self) -> None:
+        for p in self.pages:
+            p.close()
+
+
+def measure(twin, seconds: float, tabs: Tabs | None) -> dict:
+    """The twin's loop statistics over ``seconds`` (and the tabs' frame rates), while the browser keeps running."""
+    import numpy as np
+
+    st = twin.loop.stats
+    st.keep_history()
+    o0, s0 = st.overruns, st.skipped_slots
+    f0 = tabs.frames() if tabs else []
+    cpu0, w0 = time.process_time(), time.monotonic()
+    time.sleep(seconds)
+    wall, cpu = time.monotonic() - w0, time.process_time() - cpu0
+    hist = np.array(st.history)
+    st.history = None
+    f1 = tabs.frames() if tabs else []
+    err = np.abs(hist[:, 0] - twin.loop.period_s())
+    return {"ticks": len(hist), "overruns": st.overruns - o0, "skipped_slots": st.skipped_slots - s0,
+            "p99_err_ms": pct(err, 99) * 1e3, "max_err_ms": float(err.max()) * 1e3,
+            "late_p99_ms": pct(hist[:, 1], 99) * 1e3, "cpu_pct": 100.0 * cpu / wall,
+            "tab_fps": [(b - a) / wall for a, b in zip(f0, f1)]}
+
+
+def start_dashboard_process(domain_id: int) -> tuple[subprocess.Popen, str]:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    proc = subprocess.Popen([sys.executable, "-m", "drill_twin.cli", "dashboard", "--port", "0"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO)
+    end = time.monotonic() + 60
+    while time.monotonic() < end:
+        m = re.search(r"dashboard: (http://\S+/)", proc.stdout.readline())
+        if m:
+            threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()  # drain
+            return proc, m.group(1)
+    proc.kill()
+    raise RuntimeError("drill-twin dashboard printed no URL")
+
+
+def row(label: str, r: dict) -> str:
+    fps = ", ".join(f"{f:.1f}" for f in r["tab_fps"]) or "-"
+    return (f"{label:<44} {r['ticks']:6d} {r['overruns']:5d} {r['skipped_slots']:5d} {r['p99_err_ms']:8.2f} "
+            f"{r['max_err_ms']:8.2f} {r['late_p99_ms']:8.2f} {r['cpu_pct']:6.1f}  {fps}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=30.0, help="length of each phase [s] (default 30)")
+    ap.add_argument("--tabs", type=int, default=3, help="browser tabs open on the dashboard (default 3)")
+    ap.add_argument("--domain-id", type=int, default=92)
+    ap.add_argument("--screenshot", metavar="PNG", help="save the page at the end of phase 2")
+    args = ap.parse_args()
+    import rclpy
+    from playwright.sync_api import sync_playwright
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from dashboard_helpers import launch_browser
+    from drill_twin.config_io import load_config
+    from drill_twin.ros.dashboard_node import DashboardNode
+    from drill_twin.ros.sim_node import SimNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=args.domain_id)
+    ex = SingleThreadedExecutor(context=ctx)
+    twin = SimNode(load_config(None), context=ctx)
+    ex.add_node(twin)
+    spin = threading.Thread(target=ex.spin, daemon=True)
+    spin.start()
+    pw = sync_playwright().start()
+    browser = launch_browser(pw)
+    results, proc = [], None
+    try:
+        time.sleep(3.0)  # JIT warm-up, first vibration window
+        results.append(("1 no dashboard", measure(twin, args.duration, None)))
+        dash = DashboardNode(context=ctx, parameter_overrides=[Parameter("port", value=0)])
+        ex.add_node(dash)
+        tabs = Tabs(browser, dash.server.url, args.tabs)
+        results.append((f"2 dashboard in the twin's process, {args.tabs} tabs", measure(twin, args.duration, tabs)))
+        if args.screenshot:
+            tabs.pages[0].screenshot(path=args.screenshot)
+            print(f"screenshot: {args.screenshot}")
+        tabs.close()
+        ex.remove_node(dash)
+        dash.destroy_node()
+        proc, url = start_dashboard_process(args.domain_id)
+        tabs = Tabs(browser, url, args.tabs)
+        results.append((f"3 dashboard in its own process, {args.tabs} tabs", measure(twin, args.duration, tabs)))
+        tabs.close()
+        proc.terminate()
+        proc.wait(10)
+        proc = None
+        results.append(("4 no dashboard (again)", measure(twin, args.duration, None)))
+    finally:
+        if proc is not None:
+            proc.kill()
+        browser.close()
+        pw.stop()
+        ex.shutdown()
+        spin.join(10)
+        twin.destroy_node()
+        rclpy.shutdown(context=ctx)
+    print(f"== sim_node at 100 Hz (1 kHz physics), {args.duration:g} s per phase, cpu_count {os.cpu_count()}, "
+          f"load average {os.getloadavg()[0]:.1f}")
+    print(f"{'phase':<44} {'ticks':>6} {'over':>5} {'skip':>5} {'p99 err':>8} {'max err':>8} {'late p99':>8} "
+          f"{'cpu %':>6}  frames/s per tab")
+    for label, r in results:
+        print(row(label, r))
+    print("(err = |period - 10 ms| of the twin's loop [ms]; late = wake-up after the deadline [ms]; cpu = this "
+          "process, which holds the twin and in phase 2 the dashboard)")
+
+
+if __name__ == "__main__":
+    main()
