@@ -94,11 +94,11 @@ def vib_status(msg):
 
 def test_charts_receive_the_twins_data_and_move(rig, page):
     assert wait_js(page, "dashboard.rowsReceived > 100", 10.0)
-    x0 = js(page, "dashboard.speedChart.scales.x.max")
+    x0, tw0 = js(page, "dashboard.speedChart.scales.x.max"), rig.twin.engine.t_s()
     png0 = page.locator("#speed-chart canvas").screenshot()
     time.sleep(1.0)
-    x1 = js(page, "dashboard.speedChart.scales.x.max")
-    assert 0.6 < x1 - x0 < 1.6  # the window scrolls with twin time (real time): about 1 s per s
+    x1, tw1 = js(page, "dashboard.speedChart.scales.x.max"), rig.twin.engine.t_s()
+    assert tw1 - tw0 > 0.9 and abs((x1 - x0) - (tw1 - tw0)) < 0.3  # the window scrolls with the twin's time
     assert page.locator("#speed-chart canvas").screenshot() != png0  # and the drawing changes
     # The values on the page are the twin's: every chart row is a drive/joint_states sample converted to rpm, kN m.
     rows = js(page, "dashboard.rows.map(c => c.slice(-50))")
