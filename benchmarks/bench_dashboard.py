@@ -2,12 +2,14 @@
 
 Phases of --duration s each, the twin (shipped default configuration: a stick-slip run) always in this process:
   1. no dashboard;
-  2. the dashboard node in the twin's process (what `drill-twin run --dashboard` does), --tabs browser tabs open;
-  3. the dashboard in a process of its own (`drill-twin dashboard`), --tabs tabs open;
-  4. no dashboard again (the machine's noise floor may drift during the run).
+  2. the dashboard node in the twin's process (what `drill-twin run --dashboard` does), no page open;
+  3. the same, with --tabs browser tabs open;
+  4. the dashboard in a process of its own (`drill-twin dashboard`), --tabs tabs open;
+  5. no dashboard again (the machine's noise floor may drift during the run).
 For each: ticks, overruns, skipped slots, p99 and max |period - nominal|, p99 wake-up lateness, the CPU of this
-process, and the frame rate each tab actually received. The tabs are headless Debian chromium (playwright), on
-the same 2-core machine as the twin, so the browser's own rendering competes for the CPU too.
+process, of the browser (all its processes) and of the dashboard process, and the frame rate each tab actually
+received. The tabs are headless Debian chromium (playwright, software rendering), on the same 2-core machine as
+the twin, so the browser's own drawing competes for the CPU too.
 
 --screenshot PATH also saves the page (first tab) at the end of phase 2, for docs/.
 
@@ -53,7 +55,33 @@ class Tabs:
             p.close()
 
 
-def measure(twin, seconds: float, tabs: Tabs | None) -> dict:
+def process_tree(pid: int) -> list[int]:
+    """``pid`` and every process below it (Linux /proc)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                todo += [int(k) for k in open(f"/proc/{p}/task/{task}/children").read().split()]
+        except OSError:
+            pass
+    return out
+
+
+def cpu_s(pids: list[int]) -> float:
+    """User + system CPU seconds of ``pids`` so far."""
+    total = 0
+    for p in pids:
+        try:
+            fields = open(f"/proc/{p}/stat").read().rsplit(")", 1)[1].split()
+            total += int(fields[11]) + int(fields[12])
+        except OSError:
+            pass
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+def measure(twin, seconds: float, tabs: Tabs | None, browser_pids: list[int], dash_pid: int | None = None) -> dict:
     """The twin's loop statistics over ``seconds`` (and the tabs' frame rates), while the browser keeps running."""
     import numpy as np
 
@@ -61,9 +89,12 @@ def measure(twin, seconds: float, tabs: Tabs | None) -> dict:
     st.keep_history()
     o0, s0 = st.overruns, st.skipped_slots
     f0 = tabs.frames() if tabs else []
+    dash_pids = process_tree(dash_pid) if dash_pid else []
+    b0, d0 = cpu_s(browser_pids), cpu_s(dash_pids)
     cpu0, w0 = time.process_time(), time.monotonic()
     time.sleep(seconds)
     wall, cpu = time.monotonic() - w0, time.process_time() - cpu0
+    browser_pct, dash_pct = 100 * (cpu_s(browser_pids) - b0) / wall, 100 * (cpu_s(dash_pids) - d0) / wall
     hist = np.array(st.history)
     st.history = None
     f1 = tabs.frames() if tabs else []
@@ -71,6 +102,7 @@ def measure(twin, seconds: float, tabs: Tabs | None) -> dict:
     return {"ticks": len(hist), "overruns": st.overruns - o0, "skipped_slots": st.skipped_slots - s0,
             "p99_err_ms": pct(err, 99) * 1e3, "max_err_ms": float(err.max()) * 1e3,
             "late_p99_ms": pct(hist[:, 1], 99) * 1e3, "cpu_pct": 100.0 * cpu / wall,
+            "browser_cpu_pct": browser_pct, "dash_cpu_pct": dash_pct,
             "tab_fps": [(b - a) / wall for a, b in zip(f0, f1)]}
 
 
@@ -91,7 +123,8 @@ def start_dashboard_process(domain_id: int) -> tuple[subprocess.Popen, str]:
 def row(label: str, r: dict) -> str:
     fps = ", ".join(f"{f:.1f}" for f in r["tab_fps"]) or "-"
     return (f"{label:<44} {r['ticks']:6d} {r['overruns']:5d} {r['skipped_slots']:5d} {r['p99_err_ms']:8.2f} "
-            f"{r['max_err_ms']:8.2f} {r['late_p99_ms']:8.2f} {r['cpu_pct']:6.1f}  {fps}")
+            f"{r['max_err_ms']:8.2f} {r['late_p99_ms']:8.2f} {r['cpu_pct']:6.1f} {r['browser_cpu_pct']:6.1f} "
+            f"{r['dash_cpu_pct']:6.1f}  {fps}")
 
 
 def main() -> None:
@@ -124,11 +157,20 @@ def main() -> None:
     results, proc = [], None
     try:
         time.sleep(3.0)  # JIT warm-up, first vibration window
-        results.append(("1 no dashboard", measure(twin, args.duration, None)))
+        me = os.getpid()
+
+        def browser_pids() -> list[int]:  # playwright's driver and chromium: every child but the dashboard's
+            return [p for p in process_tree(me) if p != me and (proc is None or p not in process_tree(proc.pid))]
+
+        results.append(("1 no dashboard", measure(twin, args.duration, None, browser_pids())))
         dash = DashboardNode(context=ctx, parameter_overrides=[Parameter("port", value=0)])
         ex.add_node(dash)
+        time.sleep(1.0)
+        results.append(("2 dashboard in the twin's process, no tab", measure(twin, args.duration, None,
+                                                                           browser_pids())))
         tabs = Tabs(browser, dash.server.url, args.tabs)
-        results.append((f"2 dashboard in the twin's process, {args.tabs} tabs", measure(twin, args.duration, tabs)))
+        results.append((f"3 dashboard in the twin's process, {args.tabs} tabs",
+                        measure(twin, args.duration, tabs, browser_pids())))
         if args.screenshot:
             tabs.pages[0].screenshot(path=args.screenshot)
             print(f"screenshot: {args.screenshot}")
@@ -137,12 +179,13 @@ def main() -> None:
         dash.destroy_node()
         proc, url = start_dashboard_process(args.domain_id)
         tabs = Tabs(browser, url, args.tabs)
-        results.append((f"3 dashboard in its own process, {args.tabs} tabs", measure(twin, args.duration, tabs)))
+        results.append((f"4 dashboard in its own process, {args.tabs} tabs",
+                        measure(twin, args.duration, tabs, browser_pids(), proc.pid)))
         tabs.close()
         proc.terminate()
         proc.wait(10)
         proc = None
-        results.append(("4 no dashboard (again)", measure(twin, args.duration, None)))
+        results.append(("5 no dashboard (again)", measure(twin, args.duration, None, browser_pids())))
     finally:
         if proc is not None:
             proc.kill()
@@ -155,11 +198,11 @@ def main() -> None:
     print(f"== sim_node at 100 Hz (1 kHz physics), {args.duration:g} s per phase, cpu_count {os.cpu_count()}, "
           f"load average {os.getloadavg()[0]:.1f}")
     print(f"{'phase':<44} {'ticks':>6} {'over':>5} {'skip':>5} {'p99 err':>8} {'max err':>8} {'late p99':>8} "
-          f"{'cpu %':>6}  frames/s per tab")
+          f"{'cpu %':>6} {'browser':>6} {'dash':>6}  frames/s per tab")
     for label, r in results:
         print(row(label, r))
-    print("(err = |period - 10 ms| of the twin's loop [ms]; late = wake-up after the deadline [ms]; cpu = this "
-          "process, which holds the twin and in phase 2 the dashboard)")
+    print("(err = |period - 10 ms| of the twin's loop [ms]; late = wake-up after the deadline [ms]; cpu % of one core: "
+          "this process (the twin, and in phases 2-3 the dashboard), the browser, the dashboard process)")
 
 
 if __name__ == "__main__":

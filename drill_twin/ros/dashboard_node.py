@@ -25,6 +25,7 @@ from ..dashboard.model import RPM_PER_RAD_S, DashboardModel
 from ..dashboard.server import DashboardServer
 from ..dashboard.settings import NODE_NAME, DashboardSettings
 from . import conversions as C
+from .batch_subscriptions import BatchSubscriptions
 from .params_bridge import declare_settings, read_settings, unknown_overrides
 
 #: The per-element string topic of the distributed model (issue 10): one joint per pipe element, top-down.
@@ -53,13 +54,17 @@ class DashboardNode(Node):
         ns = self.get_namespace().rstrip("/")
         self._twin_fqn = f"{ns}/{s.twin_node}"
         self._twin_logger = self._twin_fqn.lstrip("/").replace("/", ".")
-        state_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-        feeds = {"bha/lateral_position": self._on_position, "contact/wrench": self._on_contact,
-                 "drive/joint_states": self._on_drive, "vibration/state": self._on_vibration}
-        for topic, msg_type in C.STATE_TOPICS:
-            if topic in feeds:
-                self.create_subscription(msg_type, topic, feeds[topic], state_qos)
-        self.create_subscription(STRING_TOPIC[1], STRING_TOPIC[0], self._on_string, state_qos)
+        # The state topics are taken in batches, twice per page update: every sample for the charts and the
+        # trail, the newest only for the rest (no executor round per 100-Hz message: see batch_subscriptions).
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self._feed = BatchSubscriptions(self, NODE_NAME + "_feed")
+        types = dict(C.STATE_TOPICS)
+        self._feed.add(types["drive/joint_states"], "drive/joint_states", self._on_drive, qos)
+        self._feed.add(types["bha/lateral_position"], "bha/lateral_position", self._on_position, qos)
+        self._feed.add(types["contact/wrench"], "contact/wrench", self._on_contact, qos, latest_only=True)
+        self._feed.add(types["vibration/state"], "vibration/state", self._on_vibration, qos, latest_only=True)
+        self._feed.add(STRING_TOPIC[1], STRING_TOPIC[0], self._on_string, qos, latest_only=True)
+        self.create_timer(0.5 / s.update_rate_hz, self._feed.drain)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(C.CONFIG_TOPIC[1], C.CONFIG_TOPIC[0], lambda m: self.model.set_config(m.data),
@@ -69,9 +74,9 @@ class DashboardNode(Node):
         self._cmd_pubs = self._srv_clients = None
         if s.controls_enabled:
             self._cmd_pubs = {"rotary_speed_rpm": self.create_publisher(Float64, "cmd/rotary_speed", 10),
-                         "wob_kn": self.create_publisher(Float64, "cmd/wob", 10)}
+                              "wob_kn": self.create_publisher(Float64, "cmd/wob", 10)}
             self._srv_clients = {"pause": self.create_client(SetBool, "pause"),
-                             "reset": self.create_client(Trigger, "reset")}
+                                 "reset": self.create_client(Trigger, "reset")}
         self.server = DashboardServer(self.model, self._command if s.controls_enabled else None, s.host, s.port,
                                       s.update_rate_hz)
         self.server.start()  # DashboardError (port in use): the caller reports it
@@ -80,6 +85,7 @@ class DashboardNode(Node):
 
     def destroy_node(self) -> None:
         self.server.stop()
+        self._feed.destroy()
         super().destroy_node()
 
     # -- topics in -------------------------------------------------------------------------------------------------

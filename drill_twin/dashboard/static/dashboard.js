@@ -13,6 +13,10 @@ const dash = window.dashboard = {
 };
 
 const $ = (id) => document.getElementById(id);
+const shown = {};  // the text last written to each element: unchanged text is not written again (no relayout)
+function setText(id, text) {
+  if (shown[id] !== text) { shown[id] = text; $(id).textContent = text; }
+}
 const fmt = (v, d = 1) => {
   if (v === null || v === undefined || !isFinite(v)) return "n/a";
   const s = Number(v).toFixed(d);
@@ -73,14 +77,42 @@ function handleFrame(f) {
   dash.lastFrame = f;
   setControls(f.controls, f.geometry);
   for (const ev of f.events || []) showStatus(ev.kind, ev.text);
-  render(f);
+  // Draw at the browser's next frame: frames that arrive meanwhile are drawn once, and a hidden tab draws nothing.
+  if (!dash.drawPending) { dash.drawPending = true; requestAnimationFrame(render); }
 }
 
 // -- drawing ---------------------------------------------------------------------------------------------------
-function render(f) {
-  const r = dash.rows;
-  dash.speedChart.setData([r[0], r[1], r[2]]);
-  dash.torqueChart.setData([r[0], r[3], r[4]]);
+// More samples than pixels: keep each series' minimum and maximum per pixel column (two points per column, at
+// its first and last time), so that peaks and stick phases stay visible and the chart draws ~2 points per pixel.
+function decimate(t, ys, px) {
+  const n = t.length, per = Math.floor(n / Math.max(1, px));
+  if (per < 3) return [t].concat(ys);
+  const out = [[]].concat(ys.map(() => []));
+  for (let a = 0; a < n; a += per) {
+    const b = Math.min(n, a + per);
+    out[0].push(t[a], t[b - 1]);
+    ys.forEach((y, k) => {
+      let lo = a, hi = a;
+      for (let i = a + 1; i < b; i++) { if (y[i] < y[lo]) lo = i; if (y[i] > y[hi]) hi = i; }
+      const first = Math.min(lo, hi), last = Math.max(lo, hi);
+      out[k + 1].push(y[first], y[last]);
+    });
+  }
+  return out;
+}
+
+function setData(id, key, value) {
+  const el = $(id);
+  if (el.dataset[key] !== value) el.dataset[key] = value;
+}
+
+function render() {
+  dash.drawPending = false;
+  const f = dash.lastFrame, r = dash.rows;
+  dash.draws = (dash.draws || 0) + 1;
+  const px = dash.speedChart.bbox.width / devicePixelRatio || 600;
+  dash.speedChart.setData(decimate(r[0], [r[1], r[2]], px));
+  dash.torqueChart.setData(decimate(r[0], [r[3], r[4]], px));
   drawOrbit(f);
   drawProfile(f);
   renderBanner(f);
@@ -89,93 +121,119 @@ function render(f) {
 }
 
 function renderHeader(f) {
-  const conn = $("conn");
   const live = !f.stale;
-  conn.dataset.state = live ? "live" : "silent";
-  conn.textContent = live ? "live" : (f.age_s === null ? "waiting for the twin…" : `no data from the twin for ${fmt(f.age_s, 0)} s`);
-  $("well").textContent = "well: " + (f.geometry ? f.geometry.well : "?");
+  setData("conn", "state", live ? "live" : "silent");
+  setText("conn", live ? "live" : (f.age_s === null ? "waiting for the twin…" : `no data from the twin for ${fmt(f.age_s, 0)} s`));
+  setText("well", "well: " + (f.geometry ? f.geometry.well : "?"));
   const t = dash.rows[0];
-  $("twin-time").textContent = "t = " + (t.length ? fmt(t[t.length - 1], 1) + " s" : "–");
+  setText("twin-time", "t = " + (t.length ? fmt(t[t.length - 1], 1) + " s" : "–"));
   const lp = f.loop;
-  $("loop").textContent = lp ? (lp.paused ? "PAUSED" : `RTF ${fmt(lp.rtf, 2)}`) : "";
-  $("pause").textContent = lp && lp.paused ? "Resume" : "Pause";
+  setText("loop", lp ? (lp.paused ? "PAUSED" : `RTF ${fmt(lp.rtf, 2)}`) : "");
+  setText("pause", lp && lp.paused ? "Resume" : "Pause");
 }
 
 function renderBanner(f) {
-  const b = $("regime-banner");
   const v = f.vibration;
+  let level = "-1", regime = v ? v.regime : "", text, sub = "";
   if (!v || f.stale) {
-    b.dataset.level = "-1";
-    b.dataset.regime = v ? v.regime : "";
-    b.textContent = v ? `NO DATA (last: ${v.regime.replace(/_/g, "-")})` : "NO DATA";
-    return;
+    text = v ? `NO DATA (last: ${v.regime.replace(/_/g, "-")})` : "NO DATA";
+  } else {
+    level = String(v.level);
+    text = v.regime.replace(/_/g, "-").toUpperCase();
+    sub = `${LEVEL_NAMES[v.level] || v.level}` + (v.message && v.message !== v.regime ? `: ${v.message}` : "");
   }
-  b.dataset.level = String(v.level);
-  b.dataset.regime = v.regime;
-  b.textContent = v.regime.replace(/_/g, "-").toUpperCase();
-  const sub = document.createElement("span");
-  sub.className = "sub";
-  sub.textContent = `${LEVEL_NAMES[v.level] || v.level}` + (v.message && v.message !== v.regime ? `: ${v.message}` : "");
-  b.appendChild(sub);
+  setData("regime-banner", "level", level);
+  setData("regime-banner", "regime", regime);
+  const key = text + "\u0000" + sub;
+  if (shown["regime-banner"] === key) return;
+  shown["regime-banner"] = key;
+  const b = $("regime-banner");
+  b.textContent = text;
+  if (sub) {
+    const s = document.createElement("span");
+    s.className = "sub";
+    s.textContent = sub;
+    b.appendChild(s);
+  }
 }
 
 function renderMetrics(f) {
   const v = f.vibration;
   if (!v) return;
-  $("m-severity").textContent = fmt(v.severity, 2);
-  $("m-stuck").textContent = v.stuck_fraction === null ? "n/a" : fmt(100 * v.stuck_fraction, 0) + " %";
-  $("m-impacts").textContent = `${fmt(v.impacts_low_per_min, 1)} / ${fmt(v.impacts_high_per_min, 1)} /min`;
-  $("m-whirl").textContent = v.whirl + (v.whirl_rate_rpm === null ? "" : ` (${fmt(v.whirl_rate_rpm, 0)} rpm)`);
-  $("m-force").textContent = f.force_kn ? fmt(Math.hypot(f.force_kn[0], f.force_kn[1]), 2) + " kN" : "no contact";
+  setText("m-severity", fmt(v.severity, 2));
+  setText("m-stuck", v.stuck_fraction === null ? "n/a" : fmt(100 * v.stuck_fraction, 0) + " %");
+  setText("m-impacts", `${fmt(v.impacts_low_per_min, 1)} / ${fmt(v.impacts_high_per_min, 1)} /min`);
+  setText("m-whirl", v.whirl + (v.whirl_rate_rpm === null ? "" : ` (${fmt(v.whirl_rate_rpm, 0)} rpm)`));
+  setText("m-force", f.force_kn ? fmt(Math.hypot(f.force_kn[0], f.force_kn[1]), 2) + " kN" : "no contact");
   const sp = f.setpoints;
   if (sp) {
-    $("sp-rpm").textContent = `${fmt(sp.rotary_speed_rpm, 1)} / ${fmt(sp.target_rotary_speed_rpm, 1)} rpm`;
-    $("sp-wob").textContent = `${fmt(sp.wob_kn, 1)} / ${fmt(sp.target_wob_kn, 1)} kN`;
-    $("sp-rejected").textContent = String(sp.rejected) + (sp.command_timeout ? " (command timeout: WOB off)" : "");
+    setText("sp-rpm", `${fmt(sp.rotary_speed_rpm, 1)} / ${fmt(sp.target_rotary_speed_rpm, 1)} rpm`);
+    setText("sp-wob", `${fmt(sp.wob_kn, 1)} / ${fmt(sp.target_wob_kn, 1)} kN`);
+    setText("sp-rejected", String(sp.rejected) + (sp.command_timeout ? " (command timeout: WOB off)" : ""));
   }
 }
 
-function drawOrbit(f) {
-  const cv = $("orbit"), g = cv.getContext("2d");
-  const W = cv.width, H = cv.height, cx = W / 2, cy = H / 2;
-  g.clearRect(0, 0, W, H);
-  const geo = f.geometry || { hole_mm: 241.3, collar_mm: 177.8 };
-  const rh = geo.hole_mm / 2, rc = geo.collar_mm / 2, clear = rh - rc;
-  const s = (Math.min(W, H) / 2 - 22) / rh;  // px per mm
-  const X = (x) => cx + x * s, Y = (y) => cy - y * s;  // y toward the high side = up
+function drawHole(g, W, H, cx, cy, rh, clear, s, Y) {
   g.fillStyle = "#d7ccc8"; g.fillRect(0, 0, W, H);  // formation
   g.beginPath(); g.arc(cx, cy, rh * s, 0, 2 * Math.PI); g.fillStyle = "#eceff1"; g.fill();
   g.lineWidth = 2; g.strokeStyle = COLORS.hole; g.stroke();
   g.setLineDash([4, 4]); g.lineWidth = 1; g.strokeStyle = "#90a4ae";
   g.beginPath(); g.arc(cx, cy, clear * s, 0, 2 * Math.PI); g.stroke(); g.setLineDash([]);
-  // low side marker
-  g.fillStyle = "#4e342e"; g.font = "bold 12px sans-serif"; g.textAlign = "center";
+  g.fillStyle = "#4e342e"; g.font = "bold 12px sans-serif"; g.textAlign = "center";  // the low side
   g.fillText("LOW SIDE", cx, H - 5); g.fillText("high side", cx, 13);
   g.beginPath(); g.moveTo(cx - 7, Y(-rh) + 1); g.lineTo(cx + 7, Y(-rh) + 1); g.lineTo(cx, Y(-rh) + 10); g.fill();
+}
+
+function drawOrbit(f) {
+  const cv = $("orbit"), g = cv.getContext("2d");
+  const W = cv.width, H = cv.height, cx = W / 2, cy = H / 2;
+  const geo = f.geometry || { hole_mm: 241.3, collar_mm: 177.8 };
+  const rh = geo.hole_mm / 2, rc = geo.collar_mm / 2, clear = rh - rc;
+  const s = (Math.min(W, H) / 2 - 22) / rh;  // px per mm
+  const X = (x) => cx + x * s, Y = (y) => cy - y * s;  // y toward the high side = up
+  const key = `${W}x${H}:${rh}:${rc}`;
+  if (dash.orbitBgKey !== key) {  // the hole, the clearance circle, the labels: drawn once per geometry
+    dash.orbitBgKey = key;
+    dash.orbitBg = document.createElement("canvas");
+    dash.orbitBg.width = W; dash.orbitBg.height = H;
+    drawHole(dash.orbitBg.getContext("2d"), W, H, cx, cy, rh, clear, s, Y);
+  }
+  g.drawImage(dash.orbitBg, 0, 0);
   const o = dash.orbit, n = o[0].length;
   if (n) {
     const x = o[1][n - 1], y = o[2][n - 1];
     g.beginPath(); g.arc(X(x), Y(y), rc * s, 0, 2 * Math.PI);
     g.fillStyle = "rgba(96,125,139,0.35)"; g.fill(); g.strokeStyle = "#455a64"; g.lineWidth = 1.5; g.stroke();
-    const tEnd = o[0][n - 1];
-    g.lineWidth = 2;
-    for (let i = 1; i < n; i++) {  // fading trail of the BHA centre
-      const a = Math.max(0, 1 - (tEnd - o[0][i]) / dash.trailS);
-      g.strokeStyle = `rgba(${COLORS.trail.join(",")},${a.toFixed(3)})`;
-      g.beginPath(); g.moveTo(X(o[1][i - 1]), Y(o[2][i - 1])); g.lineTo(X(o[1][i]), Y(o[2][i])); g.stroke();
-    }
+    strokeTrail(g, o, X, Y, 2);  // fading trail of the BHA centre
     g.beginPath(); g.arc(X(x), Y(y), 3, 0, 2 * Math.PI); g.fillStyle = "#0d47a1"; g.fill();
     if (f.force_kn) drawForce(g, X, Y, x, y, rc, s, f.force_kn);
     drawInset(g, W, clear, s, o);
   }
-  $("orbit-legend").textContent = `hole Ø ${fmt(geo.hole_mm, 1)} mm, collar Ø ${fmt(geo.collar_mm, 1)} mm, ` +
-    `radial clearance ${fmt(clear, 1)} mm (dashed: where the collar centre touches the wall)`;
+  setText("orbit-legend", `hole Ø ${fmt(geo.hole_mm, 1)} mm, collar Ø ${fmt(geo.collar_mm, 1)} mm, ` +
+    `radial clearance ${fmt(clear, 1)} mm (dashed: where the collar centre touches the wall)`);
+}
+
+const TRAIL_SHADES = 8;
+function strokeTrail(g, o, X, Y, width) {
+  // Older segments fainter: the segments are grouped into TRAIL_SHADES shades, one stroke per shade.
+  const n = o[0].length, tEnd = o[0][n - 1];
+  g.lineWidth = width;
+  for (let b = 0; b < TRAIL_SHADES; b++) {
+    g.beginPath();
+    for (let i = 1; i < n; i++) {
+      const age = (tEnd - o[0][i]) / dash.trailS;
+      if (Math.min(TRAIL_SHADES - 1, Math.floor(age * TRAIL_SHADES)) !== b) continue;
+      g.moveTo(X(o[1][i - 1]), Y(o[2][i - 1])); g.lineTo(X(o[1][i]), Y(o[2][i]));
+    }
+    g.strokeStyle = `rgba(${COLORS.trail.join(",")},${(1 - b / TRAIL_SHADES).toFixed(3)})`;
+    g.stroke();
+  }
 }
 
 function drawInset(g, W, clear, s, o) {
   // A magnified window around the collar centre: its trail against the clearance circle (where the collar touches
   // the wall), zoomed so that the trail fills about half of it.
-  const R = 52, cx = W - R - 8, cy = R + 24, n = o[0].length, tEnd = o[0][n - 1];
+  const R = 52, cx = W - R - 8, cy = R + 24, n = o[0].length;
   const x0 = o[1][n - 1], y0 = o[2][n - 1];
   let ext = 0.5;  // mm
   for (let i = 0; i < n; i++) ext = Math.max(ext, Math.abs(o[1][i] - x0), Math.abs(o[2][i] - y0));
@@ -186,12 +244,7 @@ function drawInset(g, W, clear, s, o) {
   const X = (x) => cx + (x - x0) * k, Y = (y) => cy - (y - y0) * k;
   g.setLineDash([4, 4]); g.strokeStyle = "#90a4ae"; g.lineWidth = 1.5;
   g.beginPath(); g.arc(X(0), Y(0), clear * k, 0, 2 * Math.PI); g.stroke(); g.setLineDash([]);
-  g.lineWidth = 2;
-  for (let i = 1; i < n; i++) {
-    const a = Math.max(0, 1 - (tEnd - o[0][i]) / dash.trailS);
-    g.strokeStyle = `rgba(${COLORS.trail.join(",")},${a.toFixed(3)})`;
-    g.beginPath(); g.moveTo(X(o[1][i - 1]), Y(o[2][i - 1])); g.lineTo(X(o[1][i]), Y(o[2][i])); g.stroke();
-  }
+  strokeTrail(g, o, X, Y, 2);
   g.fillStyle = "#0d47a1"; g.beginPath(); g.arc(cx, cy, 3, 0, 2 * Math.PI); g.fill();
   g.restore();
   g.fillStyle = "#4e342e"; g.font = "11px sans-serif"; g.textAlign = "center";
@@ -219,6 +272,9 @@ function drawForce(g, X, Y, x, y, rc, s, fkn) {
 function drawProfile(f) {
   const cv = $("profile"), g = cv.getContext("2d");
   const W = cv.width, H = cv.height, L = 46, R = 10, T = 14, B = 30;
+  const key = JSON.stringify([f.string, f.string_stale, f.geometry && f.geometry.pipe_length_m]);
+  if (dash.profileKey === key) return;  // unchanged (the topic comes at 10 Hz, the frames at 20 Hz)
+  dash.profileKey = key;
   g.clearRect(0, 0, W, H);
   g.font = "12px sans-serif"; g.fillStyle = "#555"; g.textAlign = "center";
   const p = f.string;
@@ -314,9 +370,8 @@ function connect() {
   ws.onmessage = (e) => handleFrame(JSON.parse(e.data));
   ws.onclose = () => {
     dash.connected = false;
-    const c = $("conn");
-    c.dataset.state = "disconnected";
-    c.textContent = "dashboard server unreachable: reconnecting…";
+    setData("conn", "state", "disconnected");
+    setText("conn", "dashboard server unreachable: reconnecting…");
     dash.reconnects += 1;
     setTimeout(connect, 1000);
   };
