@@ -72,11 +72,14 @@ def test_colcon_build_installs_console_scripts(tmp_path):
     assert (share / "ament_index" / "resource_index" / "packages" / "drill_twin").is_file()
     assert (share / "drill_twin" / "package.xml").is_file()
     assert (share / "drill_twin" / "config" / "default.yaml").is_file()
-    for name in ("sim_node", "recorder_node", "player_node"):
+    for name in ("sim_node", "recorder_node", "player_node", "dashboard_node"):
         if name in _declared_scripts():
             assert name in scripts
+    static = list((tmp_path / "install" / "drill_twin").glob("lib/python*/site-packages/drill_twin/dashboard/static"))
+    assert static and {"index.html", "dashboard.js", "dashboard.css"} <= {p.name for p in static[0].iterdir()}
+    assert {"uPlot.iife.min.js", "uPlot.min.css", "uPlot.LICENSE"} <= {p.name for p in (static[0] / "vendor").iterdir()}
 
 
 def _declared_scripts() -> set[str]:
     text = (ROOT / "setup.py").read_text()
-    return {n for n in ("sim_node", "recorder_node", "player_node") if f'"{n} =' in text}
+    return {n for n in ("sim_node", "recorder_node", "player_node", "dashboard_node") if f'"{n} =' in text}

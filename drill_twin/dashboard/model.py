@@ -120,6 +120,8 @@ class DashboardModel:
                    round(vals[2] / 1e3, 4), round(vals[3] / 1e3, 4))
             self._rows.append(row)
             self._new_rows.append(row)
+            if len(self._new_rows) > MAX_ROWS:  # nobody takes frames (server stopped): keep memory bounded
+                del self._new_rows[:MAX_ROWS // 2]
             while self._rows[0][0] < row[0] - self.history_s:
                 self._rows.popleft()
 
@@ -133,6 +135,8 @@ class DashboardModel:
             pt = (round(self._time(t_s), 4), round(x * 1e3, 4), round(y * 1e3, 4))
             self._orbit.append(pt)
             self._new_orbit.append(pt)
+            if len(self._new_orbit) > MAX_ROWS:
+                del self._new_orbit[:MAX_ROWS // 2]
             while self._orbit[0][0] < pt[0] - self.trail_s:
                 self._orbit.popleft()
 
@@ -199,7 +203,7 @@ class DashboardModel:
     def add_event(self, kind: str, text: str) -> None:
         """A message for the page's status line: ``kind`` is 'rejected', 'error' or 'info'."""
         with self._lock:
-            self._events.append({"kind": kind, "text": text})
+            self._events = self._events[-99:] + [{"kind": kind, "text": text}]
 
     # -- takers (web server thread) --------------------------------------------------------------------------------
     def _status(self) -> dict[str, Any]:
