@@ -107,7 +107,8 @@ def test_charts_receive_the_twins_data_and_move(rig, page):
     page_rows = list(zip(rows[1], rows[2], rows[3], rows[4]))
     assert len(page_rows) == 50 and all(r in sent for r in page_rows)
     assert js(page, "dashboard.orbit[0].length") > 20  # the trail
-    assert js(page, "dashboard.torqueChart.data[0].length") == js(page, "dashboard.speedChart.data[0].length")
+    n_torque, n_speed = js(page, "[dashboard.torqueChart.data[0].length, dashboard.speedChart.data[0].length]")
+    assert n_torque == n_speed > 20  # both charts drawn from the same rows
     assert page.errors == []
 
 
