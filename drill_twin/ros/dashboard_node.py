@@ -17,7 +17,6 @@ from rcl_interfaces.msg import Log
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
@@ -28,8 +27,8 @@ from . import conversions as C
 from .batch_subscriptions import BatchSubscriptions
 from .params_bridge import declare_settings, read_settings, unknown_overrides
 
-#: The per-element string topic of the distributed model (issue 10): one joint per pipe element, top-down.
-STRING_TOPIC = ("string/joint_states", JointState)
+#: The distributed string's profile: one joint per pipe element, top-down (absent with string.model = lumped).
+STRING_TOPIC = C.STRING_TOPIC
 WARN = 30
 
 

@@ -39,6 +39,7 @@ class Rig:
         self.dash = ros.add(DashboardNode(context=ros.context, parameter_overrides=[Parameter("port", value=0)]))
         self.drive = Collector(ros.probe, JointState, "drive/joint_states", 500)
         self.vib = Collector(ros.probe, DiagnosticArray, "vibration/state", 500)
+        self.string = Collector(ros.probe, JointState, "string/joint_states", 100)
 
     def start_twin(self) -> SimNode:
         return self.ros.add(SimNode(twin_config(**{"bit.wob_n": 40000.0}), context=self.ros.context))
@@ -110,6 +111,18 @@ def test_charts_receive_the_twins_data_and_move(rig, page):
     n_torque, n_speed = js(page, "[dashboard.torqueChart.data[0].length, dashboard.speedChart.data[0].length]")
     assert n_torque == n_speed > 20  # both charts drawn from the same rows
     assert page.errors == []
+
+
+def test_string_profile_follows_string_joint_states(rig, page):
+    """The twin's distributed string publishes its profile (10 Hz): the page draws every element's speed."""
+    assert rig.string.wait_count(3, 5.0), "the twin publishes no string/joint_states"
+    assert wait_until(lambda: page.get_attribute("#profile", "data-state") == "live", 5.0)
+    p = js(page, "dashboard.lastFrame.string")
+    sent = [[round(v * RPM, 6) for v in m.velocity] for m in rig.string.msgs()]
+    n = len(sent[-1])
+    assert len(p["rpm"]) == n > 10 and [round(v, 6) for v in p["rpm"]] in sent
+    L = rig.twin.engine.config.pipe.length_m
+    assert p["depth_m"] == pytest.approx([(i + 0.5) * L / n for i in range(n)])
 
 
 def test_page_updates_at_least_10_times_a_second(rig, page):
