@@ -1,6 +1,7 @@
 """Does the dashboard disturb the twin's timing? sim_node's pacing with and without an open dashboard, in one run.
 
-Phases of --duration s each, the twin (shipped default configuration: a stick-slip run) always in this process:
+Phases of --duration s each, the twin (shipped default configuration at 45 rpm from rest: a stick-slip run) always
+in this process:
   1. no dashboard;
   2. the dashboard node in the twin's process (what `drill-twin run --dashboard` does), no page open;
   3. the same, with --tabs browser tabs open;
@@ -13,7 +14,7 @@ the twin, so the browser's own drawing competes for the CPU too.
 
 --screenshot PATH also saves the page (first tab) at the end of phase 2, for docs/.
 
-Usage: python benchmarks/bench_dashboard.py [--duration 30] [--tabs 3] [--domain-id 92] [--screenshot PNG]
+Usage: python benchmarks/bench_dashboard.py [--duration 30] [--tabs 3] [--domain-id 231] [--screenshot PNG]
 """
 from __future__ import annotations
 
@@ -69,16 +70,21 @@ def process_tree(pid: int) -> list[int]:
     return out
 
 
-def cpu_s(pids: list[int]) -> float:
-    """User + system CPU seconds of ``pids`` so far."""
-    total = 0
+def cpu_s(pids: list[int]) -> dict[int, float]:
+    """User + system CPU seconds of each of ``pids`` so far (those still alive)."""
+    out = {}
     for p in pids:
         try:
             fields = open(f"/proc/{p}/stat").read().rsplit(")", 1)[1].split()
-            total += int(fields[11]) + int(fields[12])
+            out[p] = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
         except OSError:
             pass
-    return total / os.sysconf("SC_CLK_TCK")
+    return out
+
+
+def cpu_delta(before: dict[int, float], after: dict[int, float]) -> float:
+    """CPU seconds used in between by the processes alive at both times."""
+    return sum(after[p] - before[p] for p in after if p in before)
 
 
 def measure(twin, seconds: float, tabs: Tabs | None, browser_pids: list[int], dash_pid: int | None = None) -> dict:
@@ -94,7 +100,8 @@ def measure(twin, seconds: float, tabs: Tabs | None, browser_pids: list[int], da
     cpu0, w0 = time.process_time(), time.monotonic()
     time.sleep(seconds)
     wall, cpu = time.monotonic() - w0, time.process_time() - cpu0
-    browser_pct, dash_pct = 100 * (cpu_s(browser_pids) - b0) / wall, 100 * (cpu_s(dash_pids) - d0) / wall
+    browser_pct = 100 * cpu_delta(b0, cpu_s(browser_pids)) / wall
+    dash_pct = 100 * cpu_delta(d0, cpu_s(dash_pids)) / wall
     hist = np.array(st.history)
     st.history = None
     f1 = tabs.frames() if tabs else []
@@ -131,27 +138,26 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=30.0, help="length of each phase [s] (default 30)")
     ap.add_argument("--tabs", type=int, default=3, help="browser tabs open on the dashboard (default 3)")
-    ap.add_argument("--domain-id", type=int, default=92)
+    ap.add_argument("--domain-id", type=int, default=231,
+                    help="ROS domain (default 231: clear of the ranges of the test modules)")
     ap.add_argument("--screenshot", metavar="PNG", help="save the page at the end of phase 2")
     args = ap.parse_args()
-    import rclpy
     from playwright.sync_api import sync_playwright
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from dashboard_helpers import launch_browser
+    from ros_helpers import RosHarness  # an executor thread that nodes can be removed from while it spins
     from drill_twin.config_io import load_config
     from drill_twin.ros.dashboard_node import DashboardNode
     from drill_twin.ros.sim_node import SimNode
 
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=args.domain_id)
-    ex = SingleThreadedExecutor(context=ctx)
-    twin = SimNode(load_config(None), context=ctx)
-    ex.add_node(twin)
-    spin = threading.Thread(target=ex.spin, daemon=True)
-    spin.start()
+    ros = RosHarness(args.domain_id)
+    ctx = ros.context
+    # 45 rpm from rest: the distributed string sticks and slips there (at 150 rpm it does not: docs/RESULTS.md).
+    # Not the off_bottom start (the shipped default): in the live twin it did not reach the setpoint on
+    # 2026-12-15 (the top drive stayed at ~0.15 rpm).
+    twin = SimNode(load_config(None, {"sim.initial_state": "rest", "drive.rotary_speed_rpm": 45.0}), context=ctx)
+    ros.add(twin)
     pw = sync_playwright().start()
     browser = launch_browser(pw)
     results, proc = [], None
@@ -164,7 +170,7 @@ def main() -> None:
 
         results.append(("1 no dashboard", measure(twin, args.duration, None, browser_pids())))
         dash = DashboardNode(context=ctx, parameter_overrides=[Parameter("port", value=0)])
-        ex.add_node(dash)
+        ros.add(dash)
         time.sleep(1.0)
         results.append(("2 dashboard in the twin's process, no tab", measure(twin, args.duration, None,
                                                                            browser_pids())))
@@ -175,8 +181,7 @@ def main() -> None:
             tabs.pages[0].screenshot(path=args.screenshot)
             print(f"screenshot: {args.screenshot}")
         tabs.close()
-        ex.remove_node(dash)
-        dash.destroy_node()
+        ros.remove(dash)
         proc, url = start_dashboard_process(args.domain_id)
         tabs = Tabs(browser, url, args.tabs)
         results.append((f"4 dashboard in its own process, {args.tabs} tabs",
@@ -191,10 +196,8 @@ def main() -> None:
             proc.kill()
         browser.close()
         pw.stop()
-        ex.shutdown()
-        spin.join(10)
-        twin.destroy_node()
-        rclpy.shutdown(context=ctx)
+        ros.remove(twin)
+        ros.shutdown()
     print(f"== sim_node at 100 Hz (1 kHz physics), {args.duration:g} s per phase, cpu_count {os.cpu_count()}, "
           f"load average {os.getloadavg()[0]:.1f}")
     print(f"{'phase':<44} {'ticks':>6} {'over':>5} {'skip':>5} {'p99 err':>8} {'max err':>8} {'late p99':>8} "
