@@ -17,7 +17,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 
-.PHONY: venv ros2cli run test bench config golden clean
+.PHONY: venv ros2cli browser run test bench config golden clean
 
 venv: $(STAMP)
 
@@ -39,8 +39,15 @@ $(ROS2CLI_STAMP): $(STAMP) $(wildcard $(ROS2CLI)/*.whl $(ROS2CLI)/install.sh)
 run: $(STAMP)
 	$(VENV)/bin/drill-twin run --config config/default.yaml $(ARGS)
 
+## Debian's chromium for the dashboard's browser tests: installed with apt when absent (as root, or with sudo).
+browser:
+	@command -v chromium >/dev/null 2>&1 || { s=""; [ "$$(id -u)" -eq 0 ] || s=sudo; \
+	  echo "installing Debian's chromium (the dashboard's browser tests)"; \
+	  $$s env DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	  $$s env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+
 ## Run the whole test suite.
-test: $(TEST_DEPS)
+test: $(TEST_DEPS) browser
 	$(PY) -m pytest -q $(PYTEST_ARGS)
 
 bench: $(STAMP)
