@@ -177,7 +177,8 @@ def test_commands_over_the_websocket(ros, rig7):
     assert wait_until(lambda: twin.engine.applied[1] == 25_500.0, 3.0)
     r = [m for m in ws_collect(dash.server.url, 5.0, [{"op": "call", "service": "pause", "data": True, "id": 7}],
                                until_replies=True) if m["type"] == "reply"][0]
-    assert r == {"type": "reply", "id": 7, "ok": True, "text": "/rig7/pause: paused"} and twin.engine.paused
+    assert r["type"] == "reply" and r["id"] == 7 and r["ok"] and twin.engine.paused
+    assert r["text"].startswith("/rig7/pause: paused at twin time ")  # the service's own answer, passed through
     ws_collect(dash.server.url, 5.0, [{"op": "call", "service": "pause", "data": False}], until_replies=True)
     assert not twin.engine.paused
     r = [m for m in ws_collect(root.server.url, 3.0, [{"op": "call", "service": "reset", "id": 1}],

@@ -191,7 +191,7 @@ def test_pause_and_reset_buttons_call_the_twins_services(rig, page):
     page.click("#pause")
     assert wait_until(lambda: rig.twin.engine.paused, 5.0)
     assert wait_until(lambda: "PAUSED" in page.inner_text("#loop"), 4.0)
-    assert page.inner_text("#cmd-status").endswith("pause: paused")
+    assert "/pause: paused at twin time" in page.inner_text("#cmd-status")
     assert wait_until(lambda: page.inner_text("#pause") == "Resume", 2.0)
     page.click("#pause")
     assert wait_until(lambda: not rig.twin.engine.paused, 5.0)
