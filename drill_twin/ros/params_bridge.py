@@ -46,6 +46,10 @@ class NodeSettings:
                                       "possible")
     start_paused: bool = setting(False, "", doc="start paused (no stepping, no state messages) until the pause "
                                  "service resumes it, e.g. once a recorder has discovered the topics", live=False)
+    thread_priority: int = setting(50, "-", 0, 99, "SCHED_FIFO priority of the real-time loop thread while it paces "
+                                   "(as ros2_control_node's thread_priority); 0 = normal scheduling. Needs root, "
+                                   "CAP_SYS_NICE or an rtprio limit; refused, the loop runs normally with a WARN",
+                                   live=False)
     qos: QosSettings = field(default_factory=QosSettings)
 
 

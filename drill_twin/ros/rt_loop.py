@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import sys
 import threading
 import time
@@ -147,8 +148,12 @@ class RealTimeLoop:
     def __init__(self, tick: Callable[[int], float], slot_s: Callable[[], float], real_time_factor: float = 1.0,
                  min_sleep_s: float = 2e-3, publish_tolerance_s: float = 0.05, max_catchup_s: float = 0.5,
                  on_error: Callable[[BaseException], None] | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, priority: int = 0,
+                 on_priority: Callable[[bool, str], None] | None = None) -> None:
         self._tick, self._slot_s, self._clock = tick, slot_s, clock
+        self.priority = int(priority)
+        self._on_priority = on_priority or (lambda ok, text: (log.info if ok else log.warning)(text))
+        self.realtime = False  # whether the loop thread runs under SCHED_FIFO now
         self.real_time_factor = float(real_time_factor)
         self.min_sleep_s = float(min_sleep_s)
         self.publish_tolerance_s = float(publish_tolerance_s)
@@ -194,12 +199,37 @@ class RealTimeLoop:
             self._on_error(exc)
             return 0.0
 
+    def _schedule(self, period: float, asked: bool | None) -> bool:
+        """SCHED_FIFO at ``priority`` while the loop paces with sleeps between ticks (period >= 2 min_sleep_s),
+        normal scheduling otherwise (a loop running back to back must not hold a core at real-time priority).
+        Returns the state asked for, so that a refused request is not repeated every tick."""
+        want = self.priority > 0 and period >= 2.0 * self.min_sleep_s
+        if want == asked or (asked is None and not want):
+            return want
+        try:
+            if want:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+            else:
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except (OSError, AttributeError) as exc:  # no CAP_SYS_NICE / rtprio limit, or not Linux
+            self.realtime = False
+            if want:
+                self._on_priority(False, f"real-time loop: SCHED_FIFO priority {self.priority} refused ({exc}); "
+                                  "running at normal priority (timing may suffer on a loaded machine)")
+            return want
+        self.realtime = want
+        self._on_priority(True, f"real-time loop: SCHED_FIFO priority {self.priority}" if want else
+                          "real-time loop: normal scheduling (the loop runs back to back at this rate)")
+        return want
+
     def _run(self) -> None:
         st = self.stats
         deadline = self._clock()
         prev_wake = None
+        fifo = None
         while not self._stop.is_set():
             period = self.period_s()
+            fifo = self._schedule(period, fifo)
             if period <= 0.0:  # as fast as possible: no schedule (other threads get the GIL every switch interval)
                 wake = self._clock()
                 sim_s = self._call(1)

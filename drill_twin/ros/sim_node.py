@@ -97,7 +97,8 @@ class SimNode(Node):
         self._publish_config()
         self.create_timer(1.0, self._publish_diagnostics)
         self.loop = RealTimeLoop(self._tick, self.engine.slot_s, self.settings.real_time_factor,
-                                 on_error=self._on_loop_error)
+                                 on_error=self._on_loop_error, priority=self.settings.thread_priority,
+                                 on_priority=lambda ok, text: self._notify("info" if ok else "warn", text))
         self.loop.start()
         self.get_logger().info(f"twin of well '{cfg.well.name}' running: {1.0 / self.engine.slot_s():g} Hz output, "
                                f"dt {cfg.sim.dt_s:g} s, real_time_factor {self.settings.real_time_factor:g}"
@@ -220,7 +221,8 @@ class SimNode(Node):
         fqn, well = self.get_fully_qualified_name(), e.config.well.name
         new_rejections, self._rejected_seen = e.rejected > self._rejected_seen, e.rejected
         self._diag_pub.publish(C.diagnostics_message([
-            loop_status(fqn, well, w, period, published_hz, e, self.loop.real_time_factor),
+            loop_status(fqn, well, w, period, published_hz, e, self.loop.real_time_factor,
+                        self.loop.priority if self.loop.realtime else 0),
             setpoint_status(fqn, well, e, self._rejected_by_topic, new_rejections)],
             self.get_clock().now().to_msg()))
         frame, since = e.last_frame(), self._fault_since

@@ -72,9 +72,10 @@ def parameter_change_lines(old: Mapping[str, Any], new: Mapping[str, Any]) -> li
 
 
 def loop_status(fqn: str, well: str, window: Mapping[str, Any], nominal_period_s: float, published_hz: float,
-                engine: Any, real_time_factor: float) -> DiagnosticStatus:
+                engine: Any, real_time_factor: float, fifo_priority: int = 0) -> DiagnosticStatus:
     """``<node>: loop``: level and message from :func:`~drill_twin.ros.rt_loop.loop_health`; the figures of the
-    window. ``rate_hz`` counts the state samples published per wall second (0 while paused or faulted)."""
+    window. ``rate_hz`` counts the state samples published per wall second (0 while paused or faulted);
+    ``sched_fifo_priority`` is the loop thread's real-time priority (0 = normal scheduling)."""
     fault = engine.last_frame().fault
     level, message = loop_health(window, nominal_period_s, engine.paused, fault)
     values = {
@@ -87,6 +88,7 @@ def loop_status(fqn: str, well: str, window: Mapping[str, Any], nominal_period_s
         "window_skipped_slots": window["window_skipped_slots"], "slips": window["slips"],
         "real_time_factor": real_time_factor, "real_time_factor_achieved": window["rtf"],
         "twin_time_s": engine.t_s(), "paused": engine.paused, "fault": fault or "none",
+        "sched_fifo_priority": fifo_priority,  # 0: the loop thread runs at normal priority
     }
     return C.status_message(f"{fqn}: loop", _LEVEL[level], message, well, values)
 

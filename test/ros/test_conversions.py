@@ -164,8 +164,9 @@ def test_descriptors_from_specs():
 
 def test_node_settings():
     s = settings_by_name(NodeSettings())
-    assert set(s) == {"publish_clock", "real_time_factor", "start_paused", "qos.reliability", "qos.depth"}
-    assert s["start_paused"][0] is False
+    assert set(s) == {"publish_clock", "real_time_factor", "start_paused", "thread_priority", "qos.reliability",
+                      "qos.depth"}
+    assert s["start_paused"][0] is False and s["thread_priority"][0] == 50
     assert s["real_time_factor"][0] == 1.0 and s["qos.reliability"][0] == "reliable"
     assert apply_parameters(NodeSettings(), {"real_time_factor": 2}, ["real_time_factor"]).real_time_factor == 2.0
     with pytest.raises(ValueError, match="qos.reliability"):
