@@ -245,6 +245,9 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=60.0, help="real-time phase length [s] (default 60)")
     ap.add_argument("--probe-s", type=float, default=3.0, help="length of each real-time-factor probe [s]")
     ap.add_argument("--domain-id", type=int, default=91)
+    ap.add_argument("--thread-priority", type=int, default=None,
+                    help="the node's thread_priority (default: the node's own default, SCHED_FIFO 50)")
+    ap.add_argument("--no-sweep", action="store_true", help="skip the pacing phases and the real_time_factor sweep")
     ap.add_argument("--listener", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.listener:
@@ -269,11 +272,15 @@ def main() -> None:
     spin.start()
     twin = None
     try:
-        for kind, label in (("timer", "rclpy create_timer (steady clock)"), ("thread", "deadline thread")):
+        for kind, label in () if args.no_sweep else (("timer", "rclpy create_timer (steady clock)"),
+                                                     ("thread", "deadline thread")):
             tm = phase_pacing(ctx, ex, cfg, min(args.duration, 20.0), kind)
             print(f"== pacing by {label}, same tick, {tm['ticks']} ticks: "
                   + ", ".join(f"{k} {v:.4g}" for k, v in tm.items() if k != "ticks"))
-        twin = SimNode(cfg, context=ctx)
+        from rclpy.parameter import Parameter
+
+        prio = [] if args.thread_priority is None else [Parameter("thread_priority", value=args.thread_priority)]
+        twin = SimNode(cfg, context=ctx, parameter_overrides=prio)
         ex.add_node(twin)
         child.wait_flowing()
         rt = phase_real_time(twin, probe, args.duration, child)
@@ -281,6 +288,9 @@ def main() -> None:
               f"cpu_count {os.cpu_count()}")
         for k, v in rt.items():
             print(f"  {k}: {json.dumps(v) if isinstance(v, dict) else (f'{v:.4g}' if isinstance(v, float) else v)}")
+        print(f"  sched_fifo_priority: {twin.loop.priority if twin.loop.realtime else 0}")
+        if args.no_sweep:
+            return
         print("== real_time_factor sweep (ok = achieved >= 98 %, skipped slots <= 0.5 %, listener >= 98 %)")
         best, fails = 0.0, 0
         for rtf in RTF_STEPS:

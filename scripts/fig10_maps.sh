@@ -6,9 +6,12 @@ set -euo pipefail
 init=${1:-rest}
 model=${2:-distributed}
 dt=${DRILL_TWIN:-.venv/bin/drill-twin}
+# 60-s cells, the classifier on the last 40 s (two windows, so that a verdict can be called settled); the off_bottom
+# start drills from 25 s on (its estimators restart then), so its cells run 70 s.
+duration=60; [ "$init" = off_bottom ] && duration=70
 common=(--set well.survey=auto --set well.inclination_deg=65 --set contact.stiffness_n_m=4e6
         --set pipe.friction_coeff=0.35 --set bit.wob_n=35000 --set sim.initial_state="$init"
-        --duration 60 --settle 20 --no-progress)
+        --duration "$duration" --settle 20 --no-progress --force)
 if [ "$model" = lumped ]; then
   common+=(--set string.model=lumped --set bha.lateral_load=paper); name=$init
 else
