@@ -86,6 +86,26 @@ def test_step_too_large_for_contact_spring():
         Simulator(make_config(**{"contact.stiffness_n_m": 1e10, "sim.dt_s": 5e-3}))
 
 
+@pytest.mark.parametrize("overrides,reason", [
+    ({"contact.damping_n_s_m": 1e8}, "wall contact"),
+    ({"drive.mode": "pi", "drive.inertia_kg_m2": 1e-6, "drive.pi_kp_n_m_s_rad": 1e7, "drive.pi_ki_n_m_rad": 1e7},
+     "top drive"),
+    ({"drive.mode": "torque", "drive.inertia_kg_m2": 1e-6}, "top drive"),
+    ({"string.model": "distributed", "string.elements": 500, "pipe.length_m": 1000.0, "well.survey": "auto",
+      "well.inclination_deg": 25.0}, "pipe elements"),
+])
+def test_unstable_combinations_are_rejected_up_front_with_the_reason(overrides, reason):
+    # issue 12, item 8: these passed validation and then faulted at the first steps
+    with pytest.raises(ParameterError, match=rf"sim\.dt_s.*{reason}.*unstable"):
+        Simulator(make_config(**overrides))
+
+
+def test_the_shipped_configurations_pass_the_stability_check():
+    for model in ("distributed", "lumped"):
+        for mode in ("speed", "torque", "pi"):
+            assert Simulator(make_config(**{"string.model": model, "drive.mode": mode})).step(100).ok
+
+
 def test_setpoints_checked_and_last_good_kept():
     sim = Simulator(make_config())
     before = sim.commands
