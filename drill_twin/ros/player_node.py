@@ -18,6 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..core.errors import DrillTwinError
 from .params_bridge import declare_settings, unknown_overrides
+from .sim_support import StartupError, settings_usage, wants_help
 from .player import Player, PlayerSettings
 from .recorder import read_flat_settings
 
@@ -30,11 +31,15 @@ class PlayerNode(Node):
     def __init__(self, defaults: PlayerSettings | None = None, **node_kwargs) -> None:
         super().__init__(NODE_NAME, **node_kwargs)
         base = defaults or PlayerSettings()
-        names = declare_settings(self, base)
-        for name in unknown_overrides(self, names):
-            self.get_logger().warn(f"parameter '{name}' from the command line/params file is not a setting")
-        self.settings: PlayerSettings = read_flat_settings(self, base, names)
-        self.player = Player(self, self.settings)
+        try:
+            names = declare_settings(self, base)
+            for name in unknown_overrides(self, names):
+                self.get_logger().warn(f"parameter '{name}' from the command line/params file is not a setting")
+            self.settings: PlayerSettings = read_flat_settings(self, base, names)
+            self.player = Player(self, self.settings)
+        except Exception as exc:  # noqa: BLE001 - missing / foreign / truncated file, bad parameter: one line
+            self.get_logger().fatal(str(exc))  # through this node's logger, with its namespace
+            raise StartupError(str(exc)) from None
 
     def destroy_node(self) -> None:
         self.player.stop()  # first: the playback thread publishes
@@ -71,6 +76,12 @@ def stop_on_signals() -> tuple[threading.Event, Callable[[], None]]:
 
 
 def main(args=None) -> int:
+    import sys
+
+    if wants_help(list(sys.argv if args is None else args)):
+        print(settings_usage("ros2 run drill_twin player_node", "Plays an MCAP log with its timing (docs/ROS.md).",
+                             PlayerSettings()))
+        return 0
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop, restore = stop_on_signals()
     node, rc = None, 0
@@ -81,7 +92,9 @@ def main(args=None) -> int:
         rc = 1 if node.player.error else 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except DrillTwinError as exc:  # missing / foreign / truncated file, bad parameter: one line, no traceback
+    except StartupError:  # logged FATAL by the node itself
+        rc = 2
+    except DrillTwinError as exc:  # a failure while playing: one line, no traceback
         rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
         rc = 2
     finally:

@@ -17,6 +17,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from .params_bridge import declare_settings, unknown_overrides
+from .sim_support import StartupError, settings_usage, wants_help
 from .recorder import Recorder, RecorderSettings, RecordingReport, read_flat_settings
 
 NODE_NAME = "drill_twin_recorder"
@@ -27,11 +28,15 @@ class RecorderNode(Node):
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__(NODE_NAME, **node_kwargs)
-        names = declare_settings(self, RecorderSettings())
-        for name in unknown_overrides(self, names):
-            self.get_logger().warn(f"parameter '{name}' from the command line/params file is not a setting")
-        self.settings: RecorderSettings = read_flat_settings(self, RecorderSettings(), names)
-        self.recorder = Recorder(self, self.settings)
+        try:
+            names = declare_settings(self, RecorderSettings())
+            for name in unknown_overrides(self, names):
+                self.get_logger().warn(f"parameter '{name}' from the command line/params file is not a setting")
+            self.settings: RecorderSettings = read_flat_settings(self, RecorderSettings(), names)
+            self.recorder = Recorder(self, self.settings)
+        except Exception as exc:  # noqa: BLE001 - a bad parameter or output: through this node's logger, namespaced
+            self.get_logger().fatal(f"cannot start the recorder: {exc}")
+            raise StartupError(str(exc)) from None
         self.report: RecordingReport | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(self.settings.discovery_interval_s, self.recorder.discover,
@@ -55,6 +60,13 @@ class RecorderNode(Node):
 
 
 def main(args=None) -> int:
+    import sys
+
+    argv = list(sys.argv if args is None else args)
+    if wants_help(argv):
+        print(settings_usage("ros2 run drill_twin recorder_node", "Records the twin's topics (and any listed) to "
+                             "MCAP that rosbag2, rosbags and Foxglove read (docs/ROS.md).", RecorderSettings()))
+        return 0
     # Our own SIGINT/SIGTERM handling: rclpy's would invalidate the context before the file is finished and the
     # summary line logged. The flag is seen within one spin_once timeout.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -70,7 +82,9 @@ def main(args=None) -> int:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as exc:  # noqa: BLE001 - a bad parameter: say why and exit non-zero
+    except StartupError:  # logged FATAL by the node itself
+        rc = 1
+    except Exception as exc:  # noqa: BLE001 - e.g. a params file rcl cannot parse: no node to log through
         rclpy.logging.get_logger(NODE_NAME).fatal(f"cannot start the recorder: {exc}")
         rc = 1
     finally:

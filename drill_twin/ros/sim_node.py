@@ -21,21 +21,17 @@ from std_srvs.srv import SetBool, Trigger
 
 from ..config_io import NODE_NAME, dump_yaml
 from ..core.derived import follow_survey_name
-from ..core.errors import DrillTwinError
 from ..core.params import Config, validate
 from ..core.settings import replace_dotted
 from . import conversions as C
 from .params_bridge import (NodeSettings, declare_settings, params_file_hint, read_settings, unknown_overrides,
                             values_of)
 from .rt_loop import RealTimeLoop, TwinEngine
-from .sim_support import Throttle, loop_status, parameter_change_lines, setpoint_status, usage, wants_help
+from .sim_support import (StartupError, Throttle, loop_status, parameter_change_lines, setpoint_status, usage,
+                          wants_help)
 
 #: Services keep every request (the default keep-last 10 drops calls fired together: 300 at once got 20 answers).
 SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-
-
-class StartupError(DrillTwinError):
-    """The twin could not start; the reason has been logged FATAL through the node's own logger."""
 
 
 class SimNode(Node):

@@ -10,6 +10,7 @@ from typing import Any, Callable, Mapping
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
+from ..core.errors import DrillTwinError
 from . import conversions as C
 from .rt_loop import P99_WARN_FRACTION, loop_health
 
@@ -29,6 +30,21 @@ examples:
   ros2 run drill_twin sim_node --ros-args -p bit.wob_n:=30000.0 -p drive.rotary_speed_rpm:=120.0
   ros2 launch drill_twin twin.launch.py namespace:=/rig7 record:=true output:=rig7.mcap
 """
+
+
+class StartupError(DrillTwinError):
+    """A node could not start; the reason has been logged FATAL through the node's own logger."""
+
+
+def settings_usage(program: str, what: str, settings: Any) -> str:
+    """A ``--help`` text listing a node's parameters (name, default, range, description) from their definition."""
+    from ..core.settings import iter_settings
+
+    lines = [f"usage: {program} [--ros-args -p NAME:=VALUE ... | --params-file FILE | -r __ns:=/NS]", "", what, "",
+             "parameters:"]
+    for name, value, spec, _ in iter_settings(settings):
+        lines.append(f"  {name} (default {value!r}; {spec.range_text()}): {spec.doc}")
+    return "\n".join(lines)
 
 
 def usage() -> str:
