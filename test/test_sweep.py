@@ -169,3 +169,14 @@ def test_each_start_is_named_off_bottom_included(tmp_path):
     rows = (tmp_path / "m.csv").read_text().splitlines()[1:]
     assert all(",off_bottom,lumped," in r for r in rows)
     assert not any(line.startswith("note:") for line in advisor.summary_lines(auto))
+
+
+def test_cli_default_duration_lets_the_shipped_start_settle(tmp_path, capsys):
+    import csv
+
+    out = tmp_path / "s.csv"
+    assert main(["sweep", "--x", "drive.rotary_speed_rpm=150", "--y", "bit.wob_n=20000", "--set", "string.elements=10",
+                 "--out", str(out), "--no-progress"]) == 0
+    row = next(csv.DictReader(open(out)))
+    # off_bottom drills from 25 s: two 20-s windows after that is 65 s, so the default run is 65 s, not 60
+    assert row["initial_state"] == "off_bottom" and float(row["simulated_s"]) == 65.0 and row["settled"] == "true"

@@ -22,7 +22,9 @@ def register(sub) -> None:
     add_config_args(p)
     p.add_argument("--x", required=True, metavar="KEY=START:STOP:STEP", help="x axis, e.g. rotary_speed_rpm=20:200:10")
     p.add_argument("--y", required=True, metavar="KEY=START:STOP:STEP", help="y axis, e.g. bit.wob_n=10000:160000:10000")
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per cell (default 60)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds per cell (default 60, or the shortest run whose verdict can settle if "
+                        "that is longer: 65 s from the shipped off_bottom start)")
     p.add_argument("--settle", type=_settle, default=20.0, metavar="SECONDS|auto",
                    help="seconds ignored by the classifier at the start of each cell (default 20); 'auto': as 20, "
                         "and a cell whose verdict has not settled is run again, longer, up to --max-duration")
@@ -40,6 +42,7 @@ def register(sub) -> None:
 
 
 AUTO_SETTLE_S = 20.0  # seconds ignored at the start of each cell with --settle auto
+DEFAULT_DURATION_S = 60.0  # simulated seconds per cell unless the start needs longer to settle
 
 
 def _settle(text: str):
@@ -59,12 +62,15 @@ def run(args) -> int:
 
     from ..advisor import summary_lines
     from ..outputs import Outputs
-    from ..sweep import Axis, check_grid_size, run_sweep
+    from ..sweep import Axis, check_grid_size, min_settled_duration, run_sweep
     from .simulate import load
 
     base = load(args)
     x, y = Axis.parse(args.x, base), Axis.parse(args.y, base)
     check_grid_size(x, y)
+    if args.duration is None:
+        settle = AUTO_SETTLE_S if args.settle == "auto" else args.settle
+        args.duration = max(DEFAULT_DURATION_S, min_settled_duration(base, settle) if math.isfinite(settle) else 0.0)
     _check_times(args, base)
     auto = args.settle == "auto"
     with Outputs(args.force, config_inputs(args, base)) as outputs:
