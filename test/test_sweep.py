@@ -175,7 +175,7 @@ def test_cli_default_duration_lets_the_shipped_start_settle(tmp_path, capsys):
     import csv
 
     out = tmp_path / "s.csv"
-    assert main(["sweep", "--x", "drive.rotary_speed_rpm=150", "--y", "bit.wob_n=20000", "--set", "string.elements=10",
+    assert main(["sweep", "--x", "drive.rotary_speed_rpm=150", "--y", "bit.wob_n=20000",
                  "--out", str(out), "--no-progress"]) == 0
     row = next(csv.DictReader(open(out)))
     # off_bottom drills from 25 s: two 20-s windows after that is 65 s, so the default run is 65 s, not 60
