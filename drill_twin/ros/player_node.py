@@ -38,8 +38,7 @@ class PlayerNode(Node):
             self.settings: PlayerSettings = read_flat_settings(self, base, names)
             self.player = Player(self, self.settings)
         except Exception as exc:  # noqa: BLE001 - missing / foreign / truncated file, bad parameter: one line
-            self.get_logger().fatal(str(exc))  # through this node's logger, with its namespace
-            raise StartupError(str(exc)) from None
+            raise StartupError(str(exc), self.get_logger().name) from None  # main() logs it through that logger
 
     def destroy_node(self) -> None:
         self.player.stop()  # first: the playback thread publishes
@@ -92,7 +91,8 @@ def main(args=None) -> int:
         rc = 1 if node.player.error else 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except StartupError:  # logged FATAL by the node itself
+    except StartupError as exc:  # FATAL through the node's own (namespaced) logger
+        exc.log_fatal()
         rc = 2
     except DrillTwinError as exc:  # a failure while playing: one line, no traceback
         rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))

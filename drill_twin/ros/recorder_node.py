@@ -35,8 +35,7 @@ class RecorderNode(Node):
             self.settings: RecorderSettings = read_flat_settings(self, RecorderSettings(), names)
             self.recorder = Recorder(self, self.settings)
         except Exception as exc:  # noqa: BLE001 - a bad parameter or output: through this node's logger, namespaced
-            self.get_logger().fatal(f"cannot start the recorder: {exc}")
-            raise StartupError(str(exc)) from None
+            raise StartupError(f"cannot start the recorder: {exc}", self.get_logger().name) from None
         self.report: RecordingReport | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(self.settings.discovery_interval_s, self.recorder.discover,
@@ -82,7 +81,8 @@ def main(args=None) -> int:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except StartupError:  # logged FATAL by the node itself
+    except StartupError as exc:  # FATAL through the node's own (namespaced) logger
+        exc.log_fatal()
         rc = 1
     except Exception as exc:  # noqa: BLE001 - e.g. a params file rcl cannot parse: no node to log through
         rclpy.logging.get_logger(NODE_NAME).fatal(f"cannot start the recorder: {exc}")

@@ -33,7 +33,17 @@ examples:
 
 
 class StartupError(DrillTwinError):
-    """A node could not start; the reason has been logged FATAL through the node's own logger."""
+    """A node could not start. ``logger`` is the name of the node's own logger (with its namespace): the node's
+    ``main()`` logs the reason FATAL through it; an embedding program (``drill-twin replay``) prints its own line."""
+
+    def __init__(self, message: str, logger: str = "") -> None:
+        super().__init__(message)
+        self.logger = logger
+
+    def log_fatal(self) -> None:
+        import rclpy.logging
+
+        rclpy.logging.get_logger(self.logger).fatal(str(self))
 
 
 def settings_usage(program: str, what: str, settings: Any) -> str:
