@@ -136,6 +136,9 @@ class Simulator:
         self._eq = equivalent(cfg)
         self._wob_crit = critical_wob_n(cfg)
         self._el = D.string_elements(cfg) if cfg.string.model == "distributed" else None
+        if self._target[R.U_WOB] != self._cmd[R.U_WOB]:  # during the off_bottom start: the target's loads too
+            tz_target, friction_target = self._loads(cfg, float(self._target[R.U_WOB]))
+            check_step_stability(cfg, tz_target, self._eq, self._el, friction_target)
         tz, friction = self._loads(cfg, float(self._cmd[R.U_WOB]))
         check_step_stability(cfg, tz, self._eq, self._el, friction)
         p = R.pack(self._eq, cfg, tz)
@@ -205,8 +208,13 @@ class Simulator:
             spec = _TORQUE_SPEC  # the range of drive.torque_n_m, the setting's one definition
             _check_cmd("top_drive_torque_n_m", top_drive_torque_n_m, spec.lo, spec.hi, spec.unit)
             new[R.U_TORQUE] = top_drive_torque_n_m
-        applied = self._procedure_commands(new) if self._in_procedure() else new
-        self._apply(applied)
+        if self._in_procedure():  # the start reaches the target later: check its loads now, so step() never raises
+            if new[R.U_WOB] != self._target[R.U_WOB]:
+                tz, friction = self._loads(self._cfg, float(new[R.U_WOB]))
+                check_step_stability(self._cfg, tz, self._eq, self._el, friction)
+            self._apply(self._procedure_commands(new))
+        else:
+            self._apply(new)
         self._target = new
 
     def _apply(self, applied: np.ndarray) -> None:
