@@ -60,7 +60,9 @@ clean:
 config: $(STAMP)
 	$(PY) -c "from drill_twin.config_io import annotated_yaml; open('config/default.yaml', 'w').write(annotated_yaml())"
 
-## Regenerate the golden regression log (only after an intended change of the physics).
+## Regenerate the golden regression log of the distributed string (only after an intended change of the physics).
+## test/data/golden_default.mcap is the seed's lumped model, frozen (it re-simulates under SEED_MODEL, MODEL.md 6).
 golden: $(STAMP)
 	$(VENV)/bin/drill-twin simulate --config config/default.yaml --duration 12 --set sim.output_rate_hz=25 \
-	  --out test/data/golden_default.mcap --no-progress
+	  --set string.output_rate_hz=1 --set sim.initial_state=rest --out test/data/golden_distributed.mcap --force \
+	  --no-progress

@@ -15,7 +15,8 @@ from drill_twin.offline import run_offline  # noqa: E402
 from drill_twin.resimulate import resimulate  # noqa: E402
 from drill_twin.ros.offline_log import ContractLogWriter  # noqa: E402
 
-GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden_default.mcap"
+GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden_default.mcap"  # the seed's lumped model, frozen
+GOLDEN_DISTRIBUTED = GOLDEN.with_name("golden_distributed.mcap")  # the twin's default, `make golden`
 
 
 def test_golden_log_is_small_and_resimulates_exactly():
@@ -23,6 +24,14 @@ def test_golden_log_is_small_and_resimulates_exactly():
     dev = resimulate(GOLDEN)
     assert dev.n_samples == 300  # 12 s at 25 Hz
     assert dev.scale["bit_speed_rad_s"] > 30.0  # the log covers the break-away and a slip phase
+    assert dev.max_relative == 0.0, dev.max_abs
+
+
+def test_golden_log_of_the_distributed_string_resimulates_exactly():
+    assert GOLDEN_DISTRIBUTED.stat().st_size < 200_000
+    dev = resimulate(GOLDEN_DISTRIBUTED)
+    assert dev.n_samples == 300  # 12 s at 25 Hz, from rest
+    assert dev.scale["bit_speed_rad_s"] > 25.0 and dev.scale["string_speed_rad_s"] > 25.0  # a slip burst
     assert dev.max_relative == 0.0, dev.max_abs
 
 
