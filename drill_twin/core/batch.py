@@ -16,8 +16,6 @@ import numpy as np
 from . import distributed as D
 from . import rotor as R
 from . import vibration as V
-# numba caches this module's kernels with vibration's njit functions compiled in, and checks only this file's
-# timestamp: after a change of vibration.py, delete drill_twin/core/__pycache__/*.nb[ic] (issue 13 changed it)
 from ._jit import njit, prange
 from .errors import ParameterError
 from .integrate import STATUS_OK, advance_batch

@@ -1,4 +1,5 @@
-"""Fixed-step classical RK4 over the string kernel (lumped or distributed, :func:`.distributed.rhs`), deterministic (same inputs -> bit-identical outputs).
+"""Fixed-step classical RK4 over the string kernel (lumped or distributed, :func:`.distributed.rhs`), deterministic
+(same inputs -> bit-identical outputs).
 
 Inputs are held constant over a step (zero-order hold). A step whose result is not finite is undone and reported by
 status, never raised: the caller decides (the simulator reports a numerical fault and can be reset).
@@ -11,8 +12,6 @@ from ._jit import njit, prange
 from .distributed import rhs
 from .rotor import MODE_SPEED, N_OUT, P_DELTA, P_MODE, S_VX, S_VY, S_W, S_WTD, S_X, S_Y, U_SPEED, finish_outputs
 from .vibration import vib_update
-# numba caches this module's kernels with vibration's njit functions compiled in, and checks only this file's
-# timestamp: after a change of vibration.py, delete drill_twin/core/__pycache__/*.nb[ic] (issue 13 changed it)
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
