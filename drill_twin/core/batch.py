@@ -21,7 +21,7 @@ from .errors import ParameterError
 from .integrate import STATUS_OK, advance_batch
 from .params import Config
 from .rotor import N_OUT
-from .simulator import Simulator, off_bottom_commands, procedure_end_s
+from .simulator import Simulator, procedure_end_s, procedure_inputs, procedure_tick_steps
 
 DEFAULT_CHUNK = 1024  # scenarios stepped together; bounds the memory
 
@@ -80,12 +80,12 @@ class _OffBottom:
 
     def __init__(self, cfgs: Sequence[Config], sims: list[Simulator], dt: float) -> None:
         self.sim_params = _common(cfgs, "sim (off_bottom start)", lambda c: c.sim)
-        self.tick = sims[0]._tick_steps()
+        self.tick = procedure_tick_steps(self.sim_params)
         self.end = int(math.ceil(procedure_end_s(self.sim_params) / dt - 1e-9))
         self.targets = np.array([s.targets for s in sims])
-        self.sims, self.dt = sims, dt
+        self.sims = sims
         self.drilling = False
-        self.keys = [round(float(w), -2) for w in self.targets[:, R.U_WOB] * 0.0]
+        self.keys = [0.0] * len(sims)  # the 100-N WOB key of each row's pipe loads: the start begins off bottom
 
     def stops(self) -> set[int]:
         return set(range(self.tick, self.end + self.tick, self.tick))
@@ -96,9 +96,8 @@ class _OffBottom:
             speed, wob = self.targets[:, R.U_SPEED], self.targets[:, R.U_WOB]
             self.drilling = True
         else:
-            t_end = (done // self.tick + 1) * self.tick * self.dt
-            speed, wob = off_bottom_commands(t_end, self.targets[:, R.U_SPEED], self.targets[:, R.U_WOB],
-                                             self.sim_params)
+            speed, wob = procedure_inputs(done, self.targets[:, R.U_SPEED], self.targets[:, R.U_WOB],
+                                          self.sim_params)
         U[:, R.U_SPEED], U[:, R.U_WOB] = speed, wob
         for i, w in enumerate(wob):
             key = round(float(w), -2)

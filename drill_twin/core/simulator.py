@@ -97,6 +97,17 @@ def procedure_end_s(sim: SimParams) -> float:
     return sim.spinup_s + sim.off_bottom_s + sim.wob_ramp_s
 
 
+def procedure_tick_steps(sim: SimParams) -> int:
+    """Physics steps per tick of the off_bottom start (PROCEDURE_TICK_S at ``sim.dt_s``)."""
+    return max(1, int(round(PROCEDURE_TICK_S / sim.dt_s)))
+
+
+def procedure_inputs(steps: int, speed_rad_s, wob_n, sim: SimParams):
+    """Applied (speed, WOB) for the tick that begins at step ``steps``: off_bottom_commands at the tick's end."""
+    tick = procedure_tick_steps(sim)
+    return off_bottom_commands((steps // tick + 1) * tick * sim.dt_s, speed_rad_s, wob_n, sim)
+
+
 def off_bottom_commands(t_s, speed_rad_s, wob_n, sim: SimParams):
     """Applied (speed [rad/s], WOB [N]) of the off_bottom start at time ``t_s`` [s] for the setpoints
     (scalars or arrays): the speed ramps from 0 over ``spinup_s`` with WOB 0, turns ``off_bottom_s`` off bottom,
@@ -137,10 +148,8 @@ class Simulator:
         self._wob_crit = critical_wob_n(cfg)
         self._el = D.string_elements(cfg) if cfg.string.model == "distributed" else None
         if self._target[R.U_WOB] != self._cmd[R.U_WOB]:  # during the off_bottom start: the target's loads too
-            tz_target, friction_target = self._loads(cfg, float(self._target[R.U_WOB]))
-            check_step_stability(cfg, tz_target, self._eq, self._el, friction_target)
-        tz, friction = self._loads(cfg, float(self._cmd[R.U_WOB]))
-        check_step_stability(cfg, tz, self._eq, self._el, friction)
+            self._checked_loads(cfg, float(self._target[R.U_WOB]))
+        tz, friction = self._checked_loads(cfg, float(self._cmd[R.U_WOB]))
         p = R.pack(self._eq, cfg, tz)
         self._p = p if self._el is None else D.pack(p, self._el, friction)
 
@@ -156,13 +165,18 @@ class Simulator:
             return cfg.pipe.torque_loss_n_m, None
         return torque_loss_from_well(cfg, round(wob_n, -2)), None
 
+    def _checked_loads(self, cfg: Config, wob_n: float) -> tuple[float, np.ndarray | None]:
+        """:meth:`_loads`, rejected (ParameterError) when they would make RK4 unstable at this step."""
+        tz, friction = self._loads(cfg, wob_n)
+        check_step_stability(cfg, tz, self._eq, self._el, friction)
+        return tz, friction
+
     def pipe_loads(self, wob_n: float) -> tuple[float, np.ndarray | None]:
         """(T_z [N m], T_i (N,) or None for the lumped model) of this configuration at WOB ``wob_n`` [N]."""
         return self._loads(self._cfg, wob_n)
 
     def _apply_wob_loads(self, wob_n: float) -> None:
-        tz, friction = self._loads(self._cfg, wob_n)
-        check_step_stability(self._cfg, tz, self._eq, self._el, friction)
+        tz, friction = self._checked_loads(self._cfg, wob_n)
         if friction is None:
             self._p[R.P_TZ] = tz
         else:
@@ -210,8 +224,7 @@ class Simulator:
             new[R.U_TORQUE] = top_drive_torque_n_m
         if self._in_procedure():  # the start reaches the target later: check its loads now, so step() never raises
             if new[R.U_WOB] != self._target[R.U_WOB]:
-                tz, friction = self._loads(self._cfg, float(new[R.U_WOB]))
-                check_step_stability(self._cfg, tz, self._eq, self._el, friction)
+                self._checked_loads(self._cfg, float(new[R.U_WOB]))
             self._apply(self._procedure_commands(new))
         else:
             self._apply(new)
@@ -233,15 +246,10 @@ class Simulator:
 
     def _procedure_commands(self, target: np.ndarray) -> np.ndarray:
         """The off_bottom start's inputs for the tick that begins now (evaluated at the tick's end)."""
-        tick = self._tick_steps()
-        t_end = (self._steps // tick + 1) * tick * self._cfg.sim.dt_s
         out = target.copy()
-        speed, wob = off_bottom_commands(t_end, target[R.U_SPEED], target[R.U_WOB], self._cfg.sim)
+        speed, wob = procedure_inputs(self._steps, target[R.U_SPEED], target[R.U_WOB], self._cfg.sim)
         out[R.U_SPEED], out[R.U_WOB] = float(speed), float(wob)
         return out
-
-    def _tick_steps(self) -> int:
-        return max(1, int(round(PROCEDURE_TICK_S / self._cfg.sim.dt_s)))
 
     @property
     def commands(self) -> np.ndarray:
@@ -299,7 +307,7 @@ class Simulator:
             k = n - done
             starting = self._in_procedure()
             if starting:  # the start's setpoints change at tick boundaries, between kernel calls
-                tick = self._tick_steps()
+                tick = procedure_tick_steps(self._cfg.sim)
                 k = min(k, tick - self._steps % tick)
                 self._apply(self._procedure_commands(self._target))
             elif self._procedure:  # drilling begins: the vibration verdicts cover drilling only
