@@ -174,6 +174,14 @@ def string_joint_states(snap: Any, stamp: Time, out: JointState | None = None) -
     return m
 
 
+def string_message(snap: Any, cfg: Any, stamp: Time, out: JointState | None = None) -> JointState | None:
+    """``string/joint_states`` for this sample when it is due (:func:`string_due`) and the string has elements
+    (the lumped model has none), else None. ``cfg`` is the core Config (its output rates)."""
+    if not snap.n_elements or not string_due(snap.t_s, cfg.sim.output_rate_hz, cfg.string.output_rate_hz):
+        return None
+    return string_joint_states(snap, stamp, out)
+
+
 def string_due(t_s: float, output_rate_hz: float, string_rate_hz: float) -> bool:
     """Whether the state sample at twin time ``t_s`` [s] also carries ``string/joint_states``: every
     (output_rate / string_rate)-th sample, counted from t = 0 (the ratio is a whole number, params.validate)."""
@@ -283,4 +291,4 @@ __all__ = ["CLOCK_TOPIC", "COMMAND_TOPICS", "CONFIG_TOPIC", "FRAME_ID", "JOINT_N
            "STATE_TOPICS", "STRING_TOPIC", "TOPICS", "VIBRATION_KEYS", "VIBRATION_STATUS_NAME", "bha_velocity",
            "bit_angular_velocity", "clock_message", "config_message", "contact_wrench", "diagnostics_message",
            "joint_states", "lateral_position", "metric", "snapshot_fault", "stamp_from_ns", "state_messages",
-           "status_message", "string_due", "string_joint_states", "type_name", "vibration_level", "vibration_state"]
+           "status_message", "string_due", "string_joint_states", "string_message", "type_name", "vibration_level", "vibration_state"]

@@ -59,9 +59,10 @@ class ContractLogWriter:
         t_ns = int(round(snap.t_s * 1e9))
         stamp = C.stamp_from_ns(t_ns)
         msgs = C.state_messages(snap, metrics, self._cfg.well.name, stamp, self._msgs, snap.fault)
-        if self._string and C.string_due(snap.t_s, self._cfg.sim.output_rate_hz, self._cfg.string.output_rate_hz):
-            self._string_msg = C.string_joint_states(snap, stamp, self._string_msg)
-            msgs = {**msgs, C.STRING_TOPIC[0]: self._string_msg}
+        profile = C.string_message(snap, self._cfg, stamp, self._string_msg)
+        if profile is not None:
+            self._string_msg = profile
+            msgs = {**msgs, C.STRING_TOPIC[0]: profile}
         for topic, msg in msgs.items():
             self._w.write_message(topic_path(topic, self._ns), msg, t_ns)
             self.count += 1

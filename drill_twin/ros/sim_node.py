@@ -137,9 +137,10 @@ class SimNode(Node):
         for topic, msg in msgs.items():
             self._pubs[topic].publish(msg)
         cfg, snap = self.engine.config, frame.snapshot
-        if snap.n_elements and C.string_due(snap.t_s, cfg.sim.output_rate_hz, cfg.string.output_rate_hz):
-            self._string_msg = C.string_joint_states(snap, stamp, self._string_msg)
-            self._pubs[C.STRING_TOPIC[0]].publish(self._string_msg)
+        profile = C.string_message(snap, cfg, stamp, self._string_msg)
+        if profile is not None:
+            self._string_msg = profile
+            self._pubs[C.STRING_TOPIC[0]].publish(profile)
         self._published += 1
         return frame.steps * self.engine.config.sim.dt_s
 
