@@ -143,7 +143,7 @@ def check_step_stability(cfg: Config, torque_loss_n_m: float | None = None, eq: 
     """Reject a step dt_s too large for the stiffest linearised terms (MODEL.md 3.10).
 
     Each term's eigenvalue bound |lambda| (spring sqrt(k/m) plus damping c/m, friction ramp slope over inertia)
-    must satisfy |lambda| dt <= RK4_LIMIT. ``elements`` / ``friction_n_m`` (the distributed string's
+    must satisfy |lambda| dt <= RK4_LIMIT (oscillatory terms) or RK4_REAL_LIMIT (the friction ramps). ``elements`` / ``friction_n_m`` (the distributed string's
     :class:`~drill_twin.core.distributed.StringElements` and T_i) add the pipe elements' terms.
     """
     eq = eq or equivalent(cfg)

@@ -27,7 +27,7 @@ def steady_state(p: np.ndarray, u: np.ndarray, rest: np.ndarray) -> np.ndarray:
     p_bha[R.P_TZ], p_bha[R.P_NEL], p_bha[R.P_KT] = 0.0, 0.0, 1.0  # the BHA alone, twist measured in N m
     bha = _steady_bha(p_bha, u, rest[:R.N_STATE])
     w = float(u[R.U_SPEED])
-    oj, ok, oc, ot = D.offsets(n)
+    _, ok, oc, ot = D.offsets(n)
     torque = bha[R.S_TD]  # with k_t = 1 the "twist" is the torque the lowest spring must carry [N m]
     s = np.zeros(D.state_size(n))
     s[:R.N_STATE] = bha
