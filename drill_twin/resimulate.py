@@ -51,7 +51,7 @@ QUANTITIES = (("x_m", "m"), ("y_m", "m"), ("bit_speed_rad_s", "rad/s"), ("top_dr
 COMMAND_FIELDS = {"cmd/rotary_speed": "rotary_speed_rad_s", "cmd/wob": "wob_n",
                   "cmd/top_drive_torque": "top_drive_torque_n_m"}
 SETPOINTS = "drive/setpoints"
-INPUT_KEYS = ("rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m")  # drive/setpoints target_* keys, rotor.U_* order
+INPUT_KEYS = ("rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m", "block_velocity_m_s")  # target_* keys, U_* order
 
 
 @dataclass

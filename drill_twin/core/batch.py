@@ -68,6 +68,8 @@ def setup(cfgs: Sequence[Config], sims: list[Simulator] | None = None):
     vib = _common(cfgs, "vibration", lambda c: c.vibration)
     _common(cfgs, "string.model / string.elements",
             lambda c: (c.string.model, c.string.elements if c.string.model == "distributed" else 0))
+    _common(cfgs, "hoist.mode / bit.surface_cells (the axial string's layout)",
+            lambda c: (c.hoist.mode == "wob", c.bit.surface_cells if c.hoist.mode != "wob" else 0))
     rows = [s.kernel_arrays() for s in (sims if sims is not None else [Simulator(c) for c in cfgs])]
     S = np.array([r[0] for r in rows])
     U = np.array([r[1] for r in rows])

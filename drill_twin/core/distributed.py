@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import axial as AX
 from . import rotor as R
 from ._jit import njit
 from .contact import stribeck
@@ -148,17 +149,82 @@ def element_resist(w, m_ext, j, tf, c, p):
 
 
 @njit
+def rhs_axial(s, u, p, ds, o):
+    """d state/dt of the axial-torsional string (axial.py's docstring; MODEL.md 9): the torsional string's rows
+    with each element's friction against its resultant sliding velocity, the axial rows, the BHA with the bit
+    force of the depth of cut, the block; the held entries (block velocity, autodriller integral, the cut
+    surface) have zero rate."""
+    n = int(p[R.P_NEL])
+    oj, ok, oc = P_EL, P_EL + n, P_EL + 2 * n + 1
+    th0, w0 = R.N_STATE, R.N_STATE + n
+    pa = int(p[R.P_AX])
+    ncell = int(p[pa + AX.AP_NCELL])
+    sa = R.N_STATE + 2 * n
+    b = sa + 2 * n
+    ss = b + AX.N_AX_SCALAR_STATE
+    am = pa + AX.N_AX_SCALAR_PARAM
+    ak, ag, ac = am + n, am + 2 * n + 1, am + 3 * n + 1
+    odd, odq, oqq, omu = ac + n, ac + 2 * n, ac + 3 * n, ac + 4 * n
+    karnopp = int(p[R.P_FMODEL]) == KARNOPP
+    band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
+    zb, vb = s[b + AX.AS_ZB], s[b + AX.AS_VB]
+    t_bha_ax = p[ak + n] * (zb - s[sa + n - 1])  # tension of the spring above the BHA
+    wc, wf, doc, _ = AX.bit_axial(s, p, sa, ss, pa, n, t_bha_ax, s[R.S_PHI], band, tau, karnopp)
+    wob = wc + wf
+    R.bha_rhs(s, u, p, p[ok + n] * (s[th0 + n - 1] - s[R.S_PHI]), 0.0, ds, o, wob, wc)
+    ds[b + AX.AS_ZB] = vb
+    ds[b + AX.AS_VB] = (-t_bha_ax + p[pa + AX.AP_GB] - p[pa + AX.AP_CB] * vb - wob) / p[pa + AX.AP_MB]
+    ds[b + AX.AS_ZBLK] = s[b + AX.AS_VBLK]
+    for k in range(AX.AS_VBLK, AX.N_AX_SCALAR_STATE):
+        ds[b + k] = 0.0
+    for k in range(2 * ncell):
+        ds[ss + k] = 0.0
+    t_top = p[ok] * (s[R.S_TD] - s[th0])
+    t_above = t_top
+    hook = p[ak] * (s[sa] - s[b + AX.AS_ZBLK])
+    ta_above = hook
+    friction = 0.0
+    for i in range(n):
+        below = s[th0 + i + 1] if i < n - 1 else s[R.S_PHI]
+        t_below = p[ok + i + 1] * (s[th0 + i] - below)
+        ta_below = p[ak + i + 1] * ((s[sa + i + 1] if i < n - 1 else zb) - s[sa + i])
+        w, va, c = s[w0 + i], s[sa + n + i], p[oc + i]
+        m_ext = t_above - t_below
+        f_ext = ta_below - ta_above + p[ag + i]
+        fl_edge = abs(element_fluid(band / rtj, c, p)) if karnopp else 0.0
+        tf = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i]) * rtj
+        rt, ra, ft, _ = AX.resist2(w, va, m_ext, f_ext, p[oj + i], p[am + i], tf, element_fluid(w, c, p),
+                                   fl_edge, p[ac + i], rtj, karnopp, band, tau, rho_s, vwp, vwp)
+        ds[th0 + i] = w
+        ds[w0 + i] = (m_ext - rt) / p[oj + i]
+        ds[sa + i] = va
+        ds[sa + n + i] = (f_ext - ra) / p[am + i]
+        friction += ft
+        t_above = t_below
+        ta_above = ta_below
+    R.drive_rhs(s, u, p, t_top, ds, o)
+    o[R.O_TZ] = friction
+    o[R.O_HOOK] = hook
+    o[R.O_DOC] = doc
+
+
+@njit
 def rhs(s, u, p, ds, o):
-    """d state/dt of either string model: lumped (P_NEL = 0, rotor.rhs) or distributed (module docstring)."""
+    """d state/dt of either string model: lumped (P_NEL = 0, rotor.rhs) or distributed (module docstring), with
+    the axial string when P_AX is set (:func:`rhs_axial`)."""
     n = int(p[R.P_NEL])
     if n == 0:
         R.rhs(s, u, p, ds, o)
+        return
+    if p[R.P_AX] != 0.0:
+        rhs_axial(s, u, p, ds, o)
         return
     oj, ok, oc, ot = P_EL, P_EL + n, P_EL + 2 * n + 1, P_EL + 3 * n + 1
     th0, w0 = R.N_STATE, R.N_STATE + n
     karnopp = int(p[R.P_FMODEL]) == KARNOPP
     t_bottom = p[ok + n] * (s[th0 + n - 1] - s[R.S_PHI])
-    R.bha_rhs(s, u, p, t_bottom, 0.0, ds, o)
+    wob = u[R.U_WOB]
+    R.bha_rhs(s, u, p, t_bottom, 0.0, ds, o, wob, R.static_cut(wob, p))
     t_top = p[ok] * (s[R.S_TD] - s[th0])
     t_above = t_top
     friction = 0.0

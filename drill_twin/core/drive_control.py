@@ -135,6 +135,7 @@ def drive_inputs(s, u, p, c, h, ue, commit):
     ue[R.U_SPEED] = controller_speed(c, u[R.U_SPEED], s[R.S_WTD], c[C_TMEAS], h, commit)
     ue[R.U_WOB] = u[R.U_WOB]
     ue[R.U_TORQUE] = u[R.U_TORQUE]
+    ue[R.U_BLOCKV] = u[R.U_BLOCKV]
     if int(p[R.P_MODE]) == R.MODE_PI:
         ue[R.U_TORQUE] = drive_pi(s, ue[R.U_SPEED], p, c, h, commit)
 

@@ -10,6 +10,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .axial import rgd_constants
 from .params import G_ACC, Config
 from .rheology import couette_per_length, viscosity_of
 
@@ -111,5 +112,9 @@ def critical_wob_n(cfg: Config) -> float:
     """The WOB [N] at which k_r (Eq. 6) reaches 0 when the bit torque is at its peak for that WOB."""
     eq = equivalent(cfg)
     bt = cfg.bit
-    peak_torque_per_n = bt.b0_m * bit_shape_peak(bt.b1_s_rad, bt.b2_s_rad, bt.b3_s2_rad2)
+    if bt.model == "rgd":  # T = a/(2 zeta) W_c + mu_b gamma a/2 W_f <= the larger factor times WOB (MODEL.md 9.3)
+        k = rgd_constants(cfg)
+        peak_torque_per_n = max(k["tcw_m"], k["tfw_m"])
+    else:
+        peak_torque_per_n = bt.b0_m * bit_shape_peak(bt.b1_s_rad, bt.b2_s_rad, bt.b3_s2_rad2)
     return eq.kr0 / (eq.kr_wob + eq.kr_tq * peak_torque_per_n)

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import axial as AX
 from ._jit import njit, prange
 from .distributed import rhs
 from .drive_control import C_TMEAS, drive_inputs
-from .rotor import (MODE_SPEED, N_INPUT, N_OUT, O_TSURF, P_DELTA, P_MODE, S_VX, S_VY, S_W, S_WTD, S_X, S_Y, U_SPEED,
-                    finish_outputs)
+from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
+                    S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, finish_outputs)
 from .vibration import vib_update
 
 STATUS_OK = 0
@@ -77,11 +78,19 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     ue = np.empty(N_INPUT)
     cprev = np.empty(c.shape[0])
     delta = p[P_DELTA]
+    pa = int(p[P_AX])
+    n_el = int(p[P_NEL])
+    sa = N_STATE + 2 * n_el
+    ss = sa + 2 * n_el + AX.N_AX_SCALAR_STATE
     for k in range(n_steps):
         prev[:] = s
         cprev[:] = c
         drive_inputs(s, u, p, c, dt, ue, True)
+        if pa != 0:  # the drawworks' digital control, held over the step like the drive's
+            AX.hoist_control(s, u[U_WOB], u[U_BLOCKV], p, sa, pa, n_el, dt)
         rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2)
+        if pa != 0:  # the blades cut the rock where they passed
+            AX.sweep(s, p, sa, ss, pa, n_el, s[S_PHI])
         c[C_TMEAS] = o[O_TSURF]
         total = 0.0
         for i in range(n_state):

@@ -132,13 +132,29 @@ class ContactParams:
 
 @dataclass(frozen=True)
 class BitParams:
-    """Bit-rock torque, Eq. 14: T = WOB*b0*(tanh(b1*w) + b2*w/(1 + b3*w^2))."""
+    """Bit-rock interaction: the seed's Eq. 14 (T = WOB*b0*(tanh(b1*w) + b2*w/(1 + b3*w^2))) or the drag-bit
+    model of Detournay & Defourny 1992 / Richard, Germay & Detournay 2007 with the depth of cut (MODEL.md 9.3)."""
 
+    model: str = setting("seed", "", doc="seed = Eq. 14 with the WOB imposed | rgd = cutting + wear-flat contact "
+                         "of a PDC bit with the depth of cut (MODEL.md 9.3)", choices=("seed", "rgd"), live=False)
     wob_n: float = setting(20000.0, "N", 0.0, 1e6, "weight on bit (Table 1); must stay below buckling")
     b0_m: float = setting(0.014, "m", 0.0, 1.0, "b0: bit-rock torque scale ('rock strength')")
     b1_s_rad: float = setting(1.51, "s/rad", 0.0, 1000.0, "b1 (Table 1)", lo_open=True)
     b2_s_rad: float = setting(8.5, "s/rad", 0.0, 1000.0, "b2 (Table 1)")
     b3_s2_rad2: float = setting(5.47, "s^2/rad^2", 0.0, 1000.0, "b3 (Table 1)")
+    rock_strength_pa: float = setting(100e6, "Pa", 0.0, 1e10, "rgd: intrinsic specific energy epsilon of the "
+                                      "rock (NORCE Detournay.cs; Richard et al. 2007: 10-300 MPa)", lo_open=True)
+    cutting_ratio: float = setting(0.8, "-", 0.0, 5.0, "rgd: zeta, ratio of the axial to the tangential cutting "
+                                   "force (NORCE; Detournay & Defourny 1992: 0.5-0.8)", lo_open=True)
+    contact_stress_pa: float = setting(60e6, "Pa", 0.0, 1e10, "rgd: sigma, contact stress under the wear flats "
+                                       "(NORCE)")
+    wear_flat_length_m: float = setting(5e-3, "m", 0.0, 0.1, "rgd: l, total wear-flat length per blade (NORCE)")
+    blades: int = setting(5, "-", 1, 20, "rgd: number of blades n of the PDC bit (NORCE)")
+    bit_rock_friction: float = setting(0.9, "-", 0.0, 5.0, "rgd: mu_b, friction under the wear flats (NORCE)")
+    geometry_factor: float = setting(1.0, "-", 0.0, 5.0, "rgd: gamma, the bit's friction geometry (1 for a flat "
+                                     "face; NORCE)")
+    surface_cells: int = setting(128, "-", 8, 4096, "rgd: cells of the rock-surface profile over one blade "
+                                 "sector (the depth-of-cut history; MODEL.md 9.3)", live=False)
 
 
 @dataclass(frozen=True)
@@ -186,6 +202,32 @@ class ControllerParams:
 
 
 @dataclass(frozen=True)
+class HoistParams:
+    """The top of the string: hook, block and drawworks, and the twin's autodriller (MODEL.md 9.2)."""
+
+    mode: str = setting("wob", "", doc="wob = the WOB imposed at the bit, no axial string (the seed's) | "
+                        "autodriller = axial string, the twin's autodriller moves the block to hold cmd/wob | "
+                        "block_velocity = axial string, the block follows cmd/block_velocity (MODEL.md 9.2)",
+                        choices=("wob", "autodriller", "block_velocity"), live=False)
+    lines: int = setting(10, "-", 2, 24, "lines strung between crown and travelling block")
+    line_diameter_m: float = setting(0.0349, "m", 0.005, 0.1, "drilling-line diameter (1-3/8 in)")
+    line_fill_factor: float = setting(0.40, "-", 0.1, 0.785, "metallic area / d^2 of the line (6x19 IWRC: 0.40)")
+    line_modulus_pa: float = setting(1.0e11, "Pa", 1e9, 3e11, "effective Young's modulus of the wire rope "
+                                     "(6x19 IWRC: about 100 GPa)")
+    line_length_m: float = setting(30.0, "m", 1.0, 100.0, "crown-to-block length of each line")
+    max_block_speed_m_s: float = setting(1.0, "m/s", 0.0, 5.0, "drawworks speed limit (both directions)",
+                                         lo_open=True)
+    max_block_accel_m_s2: float = setting(0.5, "m/s^2", 0.0, 20.0, "drawworks acceleration limit", lo_open=True)
+    off_bottom_clearance_m: float = setting(0.3, "m", 0.0, 100.0, "sim.initial_state = off_bottom: the bit's "
+                                            "height above the hole bottom (picked up before spinning up)")
+    autodriller_kp_m_s_n: float = setting(1e-6, "m/(s*N)", 0.0, 1e-2, "autodriller WOB loop: block speed per N "
+                                          "of WOB error (time constant 1/(kp k_string): 7 s on 5000 m of 5-in "
+                                          "pipe)")
+    autodriller_ki_m_s2_n: float = setting(5e-8, "m/(s^2*N)", 0.0, 1e-2, "autodriller integral gain (the ROP "
+                                           "it settles at; zero at ki/kp = 0.05 1/s)")
+
+
+@dataclass(frozen=True)
 class SimParams:
     """Integration and output."""
 
@@ -219,6 +261,7 @@ class Config:
     contact: ContactParams = field(default_factory=ContactParams)
     bit: BitParams = field(default_factory=BitParams)
     drive: DriveParams = field(default_factory=DriveParams)
+    hoist: HoistParams = field(default_factory=HoistParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     sim: SimParams = field(default_factory=SimParams)
     vibration: "VibrationParams" = field(default_factory=_vibration_default)
@@ -229,7 +272,8 @@ class Config:
 #: from here (MODEL.md 6).
 SEED_MODEL = {"string.model": "lumped", "bha.lateral_load": "paper", "drive.mode": "speed",
               "contact.friction_model": "regularised",
-              "well.casing_shoe_md_m": 0.0, "vibration.stick_speed_rad_s": 0.5}
+              "well.casing_shoe_md_m": 0.0, "vibration.stick_speed_rad_s": 0.5, "hoist.mode": "wob",
+              "bit.model": "seed"}
 
 #: Settings that were renamed: a log or file holding the old key gives its value to each new key it lacks.
 RENAMED = {"pipe.friction_coeff": ("pipe.friction_open_hole", "pipe.friction_cased")}

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ._jit import njit
+from .axial import BIT_MODELS, BIT_SEED, rgd_constants
 from .bit_rock import bit_torque
 from .contact import stribeck, wall_contact
 from .friction import FRICTION_MODELS, KARNOPP, hold, sliding
@@ -31,15 +32,19 @@ STATE_NAMES = ("x_m", "y_m", "phi_rad", "vx_m_s", "vy_m_s", "w_rad_s", "theta_td
                "pi_integral_rad")
 
 # --- input vector (held constant over a step) ------------------------------------------------------------------------
-U_SPEED, U_WOB, U_TORQUE = range(3)
-N_INPUT = 3
+U_SPEED, U_WOB, U_TORQUE, U_BLOCKV = range(4)
+N_INPUT = 4  # U_BLOCKV: the block-velocity setpoint [m/s], positive = lowering (hoist.mode = block_velocity)
 
 # --- packed parameters ----------------------------------------------------------------------------------------------
 (P_M, P_J, P_E, P_KR0, P_KRW, P_KRT, P_KT, P_CB, P_CT, P_DELTA, P_R, P_KP, P_CC, P_MUS, P_MUD, P_VST, P_WLAT,
  P_TZ, P_TZR, P_RTJ, P_B0, P_B1, P_B2, P_B3, P_MODE, P_JTD, P_KPI, P_KII, P_TLIM,
  P_FMODEL, P_DV, P_TAU, P_VWP, P_FLUID, P_MUPL, P_TAUY, P_HBN, P_HBK, P_RHOLE, P_LBHA, P_RPIPE, P_DL,
- P_NEL) = range(43)
-N_PARAM = 43  # P_NEL: pipe elements of the distributed string (0 = lumped); their arrays follow (distributed.py)
+ P_NEL, P_AX, P_BITM, P_TCW, P_TFW, P_WF, P_WREG) = range(49)
+N_PARAM = 49  # P_NEL: pipe elements of the distributed string (0 = lumped); their arrays follow (distributed.py)
+# P_AX: start of the axial parameter block (axial.py; 0 = no axial string); P_BITM: axial.BIT_SEED | BIT_RGD;
+# P_TCW: a/(2 zeta) [m], torque per N of cutting WOB; P_TFW: mu_b gamma a/2 [m], torque per N of wear-flat
+# contact; P_WF: sigma a l [N], the wear flats' largest contact force; P_WREG: the bit-speed scale [rad/s] of the
+# regularised sign (v_st/R; 0 with the karnopp law: an exact sign, the stick band holds at 0)
 # P_FMODEL: friction.REGULARISED | KARNOPP; P_DV: stick band [m/s]; P_TAU: hold time [s]; P_VWP: the pipe's
 # weakening speed [m/s]; P_FLUID: rheology.NEWTONIAN | BINGHAM | HERSCHEL_BULKLEY with plastic viscosity (or K)
 # [Pa s^n], yield stress [Pa], HB exponent n; P_RHOLE: hole radius [m]; P_LBHA: collar length [m]; P_RPIPE: pipe
@@ -48,11 +53,15 @@ MODE_SPEED, MODE_TORQUE, MODE_PI = 0, 1, 2
 MODES = {"speed": MODE_SPEED, "torque": MODE_TORQUE, "pi": MODE_PI}
 
 # --- derived outputs ------------------------------------------------------------------------------------------------
-(O_FN, O_FT, O_F1, O_F2, O_TL, O_TBIT, O_TZ, O_TSURF, O_VR, O_CONTACT, O_WHIRL, O_KR, O_TMOTOR) = range(13)
-N_OUT = 13
+(O_FN, O_FT, O_F1, O_F2, O_TL, O_TBIT, O_TZ, O_TSURF, O_VR, O_CONTACT, O_WHIRL, O_KR, O_TMOTOR, O_WOB, O_HOOK,
+ O_DOC) = range(16)
+N_OUT = 16
 OUTPUT_NAMES = ("normal_force_n", "friction_force_n", "wall_force_x_n", "wall_force_y_n", "wall_torque_n_m",
                 "bit_torque_n_m", "pipe_torque_n_m", "surface_torque_n_m", "slip_velocity_m_s", "in_contact",
-                "whirl_angle_rad", "lateral_stiffness_n_m", "motor_torque_n_m")
+                "whirl_angle_rad", "lateral_stiffness_n_m", "motor_torque_n_m", "bit_wob_n", "hook_load_n",
+                "depth_of_cut_m")
+# O_WOB: the weight on bit acting (the setpoint with hoist.mode = wob); O_HOOK: the hook load (axial string; 0
+# without); O_DOC: the depth of cut per revolution [m] (axial string with the rgd bit; 0 otherwise)
 
 
 @njit
@@ -118,19 +127,40 @@ def _karnopp_bha(x, y, vx, vy, w, fn, vr, contact, r1, r2, r3, a, b, tbit, cap_t
     return ft, hold(-h0 / tp, cap_t)
 
 
+@njit(inline="always")
+def static_cut(wob, p):
+    """The cutting part W_c [N] of an imposed WOB (``hoist.mode = wob``): the RGD bit's steady split, the wear
+    flats take up to sigma a l first (MODEL.md 9.3); 0 for the seed's law, which does not split."""
+    if int(p[P_BITM]) == BIT_SEED:
+        return 0.0
+    return max(wob - p[P_WF], 0.0)
+
+
+@njit(inline="always")
+def bit_law(w, wob, wcut, p):
+    """Torque on bit [N m] at bit speed ``w`` [rad/s], WOB [N] of which ``wcut`` [N] is cutting: Eq. 14
+    (``bit.model = seed``) or the RGD bit's a/(2 zeta) W_c [w > 0] + mu_b gamma a/2 (WOB - W_c) sgn(w)."""
+    if int(p[P_BITM]) == BIT_SEED:
+        return bit_torque(w, wob, p[P_B0], p[P_B1], p[P_B2], p[P_B3])
+    wr = p[P_WREG]
+    sg = w / math.sqrt(w * w + wr * wr) if wr > 0.0 else (1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0))
+    return p[P_TCW] * wcut * max(sg, 0.0) + p[P_TFW] * (wob - wcut) * sg
+
+
 @njit
-def bha_rhs(s, u, p, tpipe, tz, ds, o):
+def bha_rhs(s, u, p, tpipe, tz, ds, o, wob, wcut):
     """Fill the BHA rows (x, y, phi) of ``ds`` and the BHA outputs of ``o``.
 
     ``tpipe`` [N m] is the drill pipe's torque on the BHA (its lowest spring), ``tz`` [N m] the pipe friction
     applied at the BHA (the lumped model's T_z; 0 for the distributed string, whose friction sits on its elements).
+    ``wob`` [N] is the weight on bit (the setpoint, or the axial string's bit force), ``wcut`` [N] its cutting part
+    (:func:`bit_law`).
     """
     x, y, phi, vx, vy, w = s[S_X], s[S_Y], s[S_PHI], s[S_VX], s[S_VY], s[S_W]
     m, e = p[P_M], p[P_E]
     fn, ft, f1, f2, vr, contact = wall_contact(x, y, vx, vy, w, p[P_DELTA], p[P_R], p[P_KP], p[P_CC],
                                                p[P_MUS], p[P_MUD], p[P_VST])
-    wob = u[U_WOB]
-    tbit = bit_torque(w, wob, p[P_B0], p[P_B1], p[P_B2], p[P_B3])
+    tbit = bit_law(w, wob, wcut, p)
     kr = p[P_KR0] - p[P_KRW] * wob - p[P_KRT] * tbit  # Eq. 6 with the current WOB and bit torque
     sp, cp = math.sin(phi), math.cos(phi)
     speed = math.sqrt(vx * vx + vy * vy)
@@ -143,7 +173,7 @@ def bha_rhs(s, u, p, tpipe, tz, ds, o):
         r1 = f1 - p[P_CB] * speed * vx - kr * x + m * e * w * w * cp
         r2 = f2 - p[P_CB] * speed * vy - kr * y - p[P_WLAT] + m * e * w * w * sp
         r3 = tpipe - tfluid - p[P_WLAT] * e * cp - tz
-        cap_t = abs(bit_torque(p[P_DV] / p[P_R], wob, p[P_B0], p[P_B1], p[P_B2], p[P_B3]))
+        cap_t = abs(bit_law(p[P_DV] / p[P_R], wob, wcut, p))
         ft, tbit = _karnopp_bha(x, y, vx, vy, w, fn, vr, contact, r1, r2, r3, a, b, tbit, cap_t, p)
         f1 += ny * ft
         f2 -= nx * ft
@@ -169,6 +199,7 @@ def bha_rhs(s, u, p, tpipe, tz, ds, o):
     o[O_CONTACT] = contact
     o[O_WHIRL] = 0.0  # filled by finish_outputs: atan2 is not needed inside the RK4 stages
     o[O_KR] = kr
+    o[O_WOB] = wob
 
 
 @njit
@@ -196,7 +227,8 @@ def rhs(s, u, p, ds, o):
     """The lumped model (the seed's): fill ``ds`` (shape (9,)) and ``o`` (shape (13,)) for state ``s``."""
     tz = p[P_TZ] * stribeck(s[S_W] * p[P_RTJ], p[P_TZR], 1.0, p[P_VWP])  # pipe friction (MODEL.md 3.6)
     tspring = p[P_KT] * (s[S_TD] - s[S_PHI])  # the drill pipe's torque on the BHA = surface torque
-    bha_rhs(s, u, p, tspring, tz, ds, o)
+    wob = u[U_WOB]
+    bha_rhs(s, u, p, tspring, tz, ds, o, wob, static_cut(wob, p))
     drive_rhs(s, u, p, tspring, ds, o)
 
 
@@ -230,4 +262,10 @@ def pack(eq, cfg, torque_loss_n_m: float) -> np.ndarray:
     p[P_HBN] = f.hb_n if f.rheology == "herschel_bulkley" else 1.0
     p[P_RHOLE], p[P_LBHA], p[P_RPIPE] = cfg.well.hole_diameter_m / 2.0, cfg.bha.length_m, cfg.pipe.od_m / 2.0
     p[P_NEL] = 0.0
+    p[P_BITM] = BIT_MODELS[bt.model]
+    if bt.model == "rgd":
+        k = rgd_constants(cfg)
+        p[P_TCW], p[P_TFW], p[P_WF] = k["tcw_m"], k["tfw_m"], k["wf_n"]
+    if c.friction_model == "regularised":  # the regularised sign of the rgd bit's friction: v_st at the collar
+        p[P_WREG] = c.critical_velocity_m_s / eq.R
     return p

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import axial as AX
+from . import axial_string as AXS
 from . import distributed as D
 from . import drive_control as DC
 from . import rotor as R
@@ -46,7 +48,9 @@ class Snapshot:
 
     ``state`` has 9 + 2N entries: rotor.STATE_NAMES, then the N pipe elements' angles [rad] and speeds [rad/s]
     (distributed string, top first; N = 0 for the lumped model). ``element_friction_n_m`` (N,) is each element's
-    friction torque [N m] at this state.
+    friction torque [N m] at this state. ``axial`` is the axial string's block (axial.py: the elements' axial
+    displacements [m] and speeds [m/s], then axial.AX_SCALAR_STATE_NAMES, then the cut rock surface); empty with
+    ``hoist.mode = wob``.
     """
 
     t_s: float
@@ -58,6 +62,7 @@ class Snapshot:
     targets: np.ndarray | None = None  # (3,) the setpoints; = commands except during the off_bottom start
     element_friction_n_m: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # (N,)
     control: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # drive_control.STATE_NAMES
+    axial: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # the axial block (axial.py)
 
     def __post_init__(self) -> None:
         if self.targets is None:
@@ -132,7 +137,7 @@ class Simulator:
     def __init__(self, cfg: Config | None = None) -> None:
         self._cfg = validate(cfg or Config())
         self._target = np.array([rpm_to_rad_s(self._cfg.drive.rotary_speed_rpm), self._cfg.bit.wob_n,
-                                 self._cfg.drive.torque_n_m])
+                                 self._cfg.drive.torque_n_m, 0.0])
         self._cmd = self._target.copy()
         self._build(self._cfg)
         self._monitor = VibrationMonitor(self._cfg.vibration, self._cfg.sim.dt_s)
@@ -156,6 +161,10 @@ class Simulator:
         tz, friction = self._checked_loads(cfg, float(self._cmd[R.U_WOB]))
         p = R.pack(self._eq, cfg, tz)
         self._p = p if self._el is None else D.pack(p, self._el, friction)
+        self._ax = None
+        if AXS.axial_on(cfg):
+            self._ax = AXS.axial_elements(cfg, self._el.depth_m, self._el.length_m)
+            self._p = AXS.pack_axial(self._p, cfg, self._ax)
         c = DC.pack_control(cfg)
         old = getattr(self, "_c", None)
         if old is not None and old[DC.C_KIND] == c[DC.C_KIND]:  # same controller: its state runs on
@@ -221,9 +230,10 @@ class Simulator:
 
     # -- commands ------------------------------------------------------------------------------------------------
     def set_commands(self, rotary_speed_rad_s: float | None = None, wob_n: float | None = None,
-                     top_drive_torque_n_m: float | None = None) -> None:
+                     top_drive_torque_n_m: float | None = None, block_velocity_m_s: float | None = None) -> None:
         """Set the setpoints (SI). Each is range-checked; a rejected one leaves all unchanged. They apply at once,
-        or, during the off_bottom start, as its ramps reach them."""
+        or, during the off_bottom start, as its ramps reach them. ``block_velocity_m_s`` (positive = lowering)
+        moves the block with ``hoist.mode = block_velocity``."""
         d = self._cfg.drive
         new = self._target.copy()
         if rotary_speed_rad_s is not None:
@@ -237,6 +247,10 @@ class Simulator:
             spec = _TORQUE_SPEC  # the range of drive.torque_n_m, the setting's one definition
             _check_cmd("top_drive_torque_n_m", top_drive_torque_n_m, spec.lo, spec.hi, spec.unit)
             new[R.U_TORQUE] = top_drive_torque_n_m
+        if block_velocity_m_s is not None:
+            vmax = self._cfg.hoist.max_block_speed_m_s
+            _check_cmd("block_velocity_m_s", block_velocity_m_s, -vmax, vmax, "m/s")
+            new[R.U_BLOCKV] = block_velocity_m_s
         if self._in_procedure():  # the start reaches the target later: check its loads now, so step() never raises
             if new[R.U_WOB] != self._target[R.U_WOB]:
                 self._checked_loads(self._cfg, float(new[R.U_WOB]))
@@ -296,6 +310,9 @@ class Simulator:
             from .steady import steady_state
 
             s = steady_state(self._p, self._cmd, s)
+        if self._ax is not None:
+            s = np.concatenate((s, AXS.static_state(self._cfg, self._ax, float(self._cmd[R.U_WOB]),
+                                                    float(s[R.S_PHI]), off_bottom=mode == "off_bottom")))
         self._s = s
         self._o = np.zeros(R.N_OUT)
         self._fault = ""
@@ -352,16 +369,18 @@ class Simulator:
     def record(self, n_samples: int, every: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Step ``n_samples * every`` times, sampling after every ``every`` steps.
 
-        Returns (t [s] (n,), states (n, 9 + 2N), outputs (n, 13)); stops early (shorter arrays) on a numerical fault.
+        Returns (t [s] (n,), states (n, 9 + 2N), outputs (n, rotor.N_OUT)); stops early (shorter arrays) on a
+        numerical fault. The axial block is not recorded here (Snapshot.axial has it).
         """
         t = np.empty(n_samples)
-        states = np.empty((n_samples, self._s.shape[0]))
+        nt = self._n_torsional
+        states = np.empty((n_samples, nt))
         outs = np.empty((n_samples, R.N_OUT))
         for i in range(n_samples):
             if not self.step(every).ok:
                 return t[:i], states[:i], outs[:i]
             t[i] = self.t_s
-            states[i] = self._s
+            states[i] = self._s[:nt]
             outs[i] = self._o
         return t, states, outs
 
@@ -378,16 +397,30 @@ class Simulator:
         friction = np.zeros(int(self._p[R.P_NEL]))
         if friction.shape[0]:
             D.element_friction(self._s, self._p, friction)
-        return Snapshot(self.t_s, self._s.copy(), self._o.copy(), self._cmd.copy(), float(self._p[R.P_TZ]),
-                        self._fault, self._target.copy(), friction, self._c[DC.N_CTL_PARAM:].copy())
+        nt = self._n_torsional
+        return Snapshot(self.t_s, self._s[:nt].copy(), self._o.copy(), self._cmd.copy(), float(self._p[R.P_TZ]),
+                        self._fault, self._target.copy(), friction, self._c[DC.N_CTL_PARAM:].copy(),
+                        self._s[nt:].copy())
 
-    def set_state(self, state: np.ndarray, t_s: float | None = None, control: np.ndarray | None = None) -> None:
-        """Replace the state vector (shape (9 + 2N,)) and, with ``t_s`` [s], the time since the start (the clock
-        of the off_bottom start; rounded to whole steps), with ``control`` the drive control's state
-        (drive_control.STATE_NAMES, as Snapshot.control); for tests and re-simulation."""
+    @property
+    def _n_torsional(self) -> int:
+        return D.state_size(int(self._p[R.P_NEL]))
+
+    def set_state(self, state: np.ndarray, t_s: float | None = None, control: np.ndarray | None = None,
+                  axial: np.ndarray | None = None) -> None:
+        """Replace the state vector (shape (9 + 2N,), or the whole kernel state with the axial block appended) and,
+        with ``t_s`` [s], the time since the start (the clock of the off_bottom start; rounded to whole steps),
+        with ``control`` the drive control's state (drive_control.STATE_NAMES, as Snapshot.control), with
+        ``axial`` the axial block (as Snapshot.axial; kept when not given); for tests and re-simulation."""
         state = np.asarray(state, dtype=float)
+        nt = self._n_torsional
+        if state.shape == (nt,) and self._s.shape[0] > nt:
+            tail = self._s[nt:] if axial is None else np.asarray(axial, dtype=float)
+            if tail.shape != (self._s.shape[0] - nt,):
+                raise ParameterError("axial", axial, f"{self._s.shape[0] - nt} finite values")
+            state = np.concatenate((state, tail))
         if state.shape != self._s.shape or not np.isfinite(state).all():
-            raise ParameterError("state", state, f"{self._s.shape[0]} finite values")
+            raise ParameterError("state", state, f"{nt} (or {self._s.shape[0]}) finite values")
         if control is not None:
             control = np.asarray(control, dtype=float)
             if control.shape != (DC.N_CTL - DC.N_CTL_PARAM,) or not np.isfinite(control).all():

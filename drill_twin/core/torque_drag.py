@@ -142,6 +142,48 @@ def torque_drag(survey: Survey, *, wob_n: float, bit_torque_n_m: float | None = 
                             float(tension[0]), float(w_b), jump, at)
 
 
+TRIPPING = {"pick_up": 1.0, "slack_off": -1.0, "rotating": 0.0}
+
+
+def tripping_hook_load(survey: Survey, *, direction: str, bottom_tension_n: float = 0.0, mu: float = 0.3,
+                       mu_cased: float | None = None, casing_shoe_md_m: float = 0.0, pipe_od_m: float = 0.127,
+                       pipe_id_m: float = 0.085, joint_length_m: float = 9.14, steel_density_kg_m3: float = 7860.0,
+                       mud_density_kg_m3: float = 1296.0) -> float:
+    """Hook load [N] of the soft string (Johancsik) sliding along the hole without rotation, MODEL.md 4.3 and 9.1:
+    ``pick_up`` (moving up, the wall friction adds to the weight), ``slack_off`` (moving down, it subtracts) or
+    ``rotating`` (all friction goes into torque: the weight along the hole). Per pipe joint, from the bit up,
+    F_top = F_bottom + w_b dL t.z + s mu |F_mean (t2 - t1) + w_b dL z_perp| (s = +1, -1, 0), solved for the joint's
+    mean tension by fixed-point iteration; ``bottom_tension_n`` is the tension at the bit end (the BHA's buoyed
+    weight along the hole minus the WOB)."""
+    if direction not in TRIPPING:
+        raise ParameterError("direction", direction, f"one of {', '.join(TRIPPING)}")
+    sign = TRIPPING[direction]
+    md = _node_depths(survey.td_md_m, joint_length_m)
+    _, tan = survey.points_at(md)
+    area = math.pi / 4.0 * (pipe_od_m**2 - pipe_id_m**2)
+    w_b = (steel_density_kg_m3 - mud_density_kg_m3) * G_M_S2 * area
+    t_mid = tan[:-1] + tan[1:]
+    t_mid /= np.linalg.norm(t_mid, axis=1, keepdims=True)
+    dl = np.diff(md)
+    d = tan[1:] - tan[:-1]
+    q = (w_b * dl)[:, None] * (_EZ - t_mid[:, 2:3] * t_mid)
+    mid = 0.5 * (md[:-1] + md[1:])
+    mu_k = np.where(mid <= casing_shoe_md_m, mu if mu_cased is None else mu_cased, mu)
+    f = float(bottom_tension_n)
+    for k in range(dl.shape[0] - 1, -1, -1):
+        base = f + w_b * dl[k] * t_mid[k, 2]
+        top = base
+        for _ in range(100):
+            mean = 0.5 * (top + f)
+            new = base + sign * mu_k[k] * float(np.linalg.norm(mean * d[k] + q[k]))
+            if abs(new - top) <= 1e-10 * max(abs(new), 1.0):
+                top = new
+                break
+            top = new
+        f = top
+    return f
+
+
 def _validated(survey: Survey, model: str, given: dict) -> dict:
     if not isinstance(survey, Survey):
         raise ParameterError("survey", type(survey).__name__, "a drill_twin.core.trajectory.Survey")

@@ -57,6 +57,11 @@ def validate(cfg: Config) -> Config:
              c.friction_model, "'regularised' with string.model = lumped",
              "the seed's lumped model keeps its regularised law (the true stick acts on the distributed string)")
     _require(p.weakening_speed_m_s > 0.0, "pipe.weakening_speed_m_s", p.weakening_speed_m_s, "> 0 m/s")
+    h = cfg.hoist
+    _require(h.mode == "wob" or cfg.string.model == "distributed", "hoist.mode", h.mode,
+             "'wob' with string.model = lumped", "the axial string is the distributed string's (MODEL.md 9)")
+    _require(h.mode == "wob" or cfg.bit.model == "rgd", "bit.model", cfg.bit.model,
+             f"'rgd' with hoist.mode = {h.mode}", "Eq. 14 has no depth of cut: the bit could not drill")
     check_step_stability(cfg)
     return cfg
 

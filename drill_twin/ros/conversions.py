@@ -85,7 +85,10 @@ SETPOINTS_STATUS_NAME = "drill_twin: setpoints"
 CONTROL_KEYS: tuple[str, ...] = tuple(f"control.{name}" for name in DC.STATE_NAMES)
 SETPOINT_KEYS: tuple[str, ...] = ("twin_time_s", "sim_time_s", "rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m",
                                   "target_rotary_speed_rad_s", "target_wob_n", "target_top_drive_torque_n_m",
-                                  "drive_pi_integral_rad", "slots") + CONTROL_KEYS
+                                  "drive_pi_integral_rad", "slots") + CONTROL_KEYS + (
+                                  "block_velocity_m_s", "target_block_velocity_m_s")
+#: Keys a drive/setpoints message of an older twin lacks, with the value that twin followed (no block velocity).
+OPTIONAL_SETPOINT_KEYS = {"block_velocity_m_s": 0.0, "target_block_velocity_m_s": 0.0}
 NOT_AVAILABLE = "n/a"  # a KeyValue whose metric is not evaluated (e.g. whirl rate of a centred BHA), never "nan"
 
 
@@ -304,8 +307,8 @@ def setpoints_message(snap: Any, twin_time_s: float, stamp: Time, out: Diagnosti
     Level OK; WARN with the reason while the command timeout holds the WOB at 0 (``timed_out``).
     """
     control = snap.control if len(snap.control) == len(CONTROL_KEYS) else np.zeros(len(CONTROL_KEYS))
-    values = (twin_time_s, snap.t_s, *snap.commands[:R.N_INPUT], *snap.targets[:R.N_INPUT], snap.state[R.S_ZPI],
-              slots, *control)
+    values = (twin_time_s, snap.t_s, *snap.commands[:R.U_BLOCKV], *snap.targets[:R.U_BLOCKV], snap.state[R.S_ZPI],
+              slots, *control, snap.commands[R.U_BLOCKV], snap.targets[R.U_BLOCKV])
     m = out if out is not None else DiagnosticArray()
     _header(m, stamp)  # frame borehole, as on every stamped message of the contract
     if len(m.status) != 1:
@@ -325,6 +328,8 @@ def setpoint_values(msg: DiagnosticArray) -> dict[str, float]:
     if status is None:
         raise ValueError(f"no '{SETPOINTS_STATUS_NAME}' status in the message")
     out = {kv.key: float(kv.value) for kv in status.values if kv.key in SETPOINT_KEYS}
+    for key, value in OPTIONAL_SETPOINT_KEYS.items():
+        out.setdefault(key, value)
     missing = [k for k in SETPOINT_KEYS if k not in out]
     if missing:
         raise ValueError(f"'{SETPOINTS_STATUS_NAME}' lacks {', '.join(missing)}")

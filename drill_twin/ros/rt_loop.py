@@ -363,14 +363,15 @@ def _toward(current: float, target: float, max_step: float) -> float:
     return current + math.copysign(max_step, target - current)
 
 
-def slew_rates(cfg: Config) -> tuple[float, float, float]:
-    """The setpoints' slew limits: speed [rad/s per s], WOB [N/s], torque (none: 0); 0 = no limit."""
+def slew_rates(cfg: Config) -> tuple[float, float, float, float]:
+    """The setpoints' slew limits: speed [rad/s per s], WOB [N/s], torque and block velocity (none: 0, the
+    drawworks limits its own acceleration); 0 = no limit."""
     d = cfg.drive
-    return rpm_to_rad_s(d.speed_slew_rpm_s), d.wob_slew_n_s, 0.0
+    return rpm_to_rad_s(d.speed_slew_rpm_s), d.wob_slew_n_s, 0.0, 0.0
 
 
-def slewed(current: np.ndarray, target: np.ndarray, rates: tuple[float, float, float], sim_dt: float) -> list[float]:
-    """The setpoints (3,) one tick of ``sim_dt`` [s] moves from ``current`` toward ``target`` under ``rates``
+def slewed(current: np.ndarray, target: np.ndarray, rates: tuple[float, ...], sim_dt: float) -> list[float]:
+    """The setpoints (rotor.N_INPUT,) one tick of ``sim_dt`` [s] moves from ``current`` toward ``target`` under ``rates``
     (:func:`slew_rates`): the engine's rule, which drill_twin.resimulate repeats for a slot whose record was lost."""
     return [_toward(current[i], target[i], rates[i] * sim_dt) for i in range(R.N_INPUT)]
 

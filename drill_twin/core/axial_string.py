@@ -1,0 +1,183 @@
+"""The axial string's constants, packed parameters and static states (docs/MODEL.md 9; the kernel is axial.py).
+
+Everything here is SI and computed once per configuration: element masses, springs, the buoyed weight along the
+hole at each element's depth (from the survey), the mud's axial drag, the hoisting system's stiffness, the BHA,
+the RGD bit's constants, and the static hanging state from which a run starts.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import axial as AX
+from . import rotor as R
+from .params import G_ACC, Config
+from .rheology import viscosity_of
+from .axial import bit_radius_m, rgd_constants
+
+def axial_on(cfg: Config) -> bool:
+    """Whether ``cfg`` has the axial string (hoist.mode autodriller or block_velocity; distributed only)."""
+    return cfg.hoist.mode != "wob"
+
+
+def line_stiffness_n_m(cfg: Config) -> float:
+    """k_l = n E_l A_l / H [N/m] of the hoisting system (MODEL.md 9.2), A_l = fill factor x d^2."""
+    h = cfg.hoist
+    area = h.line_fill_factor * h.line_diameter_m**2
+    return h.lines * h.line_modulus_pa * area / h.line_length_m
+
+
+def steady_cut(cfg: Config, wob_n: float, speed_rad_s: float) -> dict:
+    """The RGD bit's closed-form steady state at WOB [N] and bit speed [rad/s] > 0 (MODEL.md 9.3): the depth of
+    cut per revolution d = (WOB - W_f)/(zeta eps a) [m] (0 below W_f), ROP = d w/(2 pi) [m/s] and
+    TOB = a/(2 zeta) W_c + mu_b gamma a/2 min(WOB, W_f) [N m]."""
+    k = rgd_constants(cfg)
+    wc = max(wob_n - k["wf_n"], 0.0)
+    d = wc / (k["kc_n_m"] / cfg.bit.blades)
+    return {"depth_of_cut_m": d, "rop_m_s": d * speed_rad_s / (2.0 * math.pi),
+            "tob_n_m": k["tcw_m"] * wc + k["tfw_m"] * min(wob_n, k["wf_n"])}
+
+
+@dataclass(frozen=True, eq=False)
+class AxialElements:
+    """The axial string's constants (SI), element 0 at the top (the same elements as the torsional string).
+
+    Attributes:
+        mass_kg: (N,) steel + mud inside. stiffness_n_m: (N+1,) hook-0 (the line in series with the top half
+        spring), 0-1, ..., (N-1)-BHA. gravity_n: (N,) buoyed weight along the hole. drag_n_s_m: (N,) axial mud drag.
+        bha_mass_kg, bha_gravity_n, bha_drag_n_s_m: the same for the collars. inclination_rad: (N,) at the centres.
+        tangent_change_sq, tangent_change_dot_load, load_sq: (N,) |d|^2, d.q [N], |q|^2 [N^2] of the soft-string
+        wall force N = |T d + q| (axial.normal_force). friction: (N,) the interval's friction factor.
+    """
+
+    mass_kg: np.ndarray
+    stiffness_n_m: np.ndarray
+    gravity_n: np.ndarray
+    drag_n_s_m: np.ndarray
+    inclination_rad: np.ndarray
+    bha_mass_kg: float
+    bha_gravity_n: float
+    bha_drag_n_s_m: float
+    tangent_change_sq: np.ndarray
+    tangent_change_dot_load: np.ndarray
+    load_sq: np.ndarray
+    friction: np.ndarray
+
+    @property
+    def off_bottom_hook_load_n(self) -> float:
+        """The hook load with the bit off bottom and no axial friction (rotating): the string's weight along the
+        hole [N], the autodriller's reference."""
+        return float(self.gravity_n.sum() + self.bha_gravity_n)
+
+
+def _tangents(cfg: Config, md_m: np.ndarray) -> np.ndarray:
+    """Unit tangents (n, 3) (north, east, down) of the hole at ``md_m``: the survey's, or without one a straight
+    hole at the BHA's inclination."""
+    from .coupling import survey_for
+
+    survey = survey_for(cfg)
+    if survey is None:
+        a = math.radians(cfg.well.inclination_deg)
+        return np.tile([math.sin(a), 0.0, math.cos(a)], (md_m.shape[0], 1))
+    return survey.points_at(np.minimum(md_m, survey.td_md_m))[1]
+
+
+def axial_elements(cfg: Config, depth_m: np.ndarray, length_m: float) -> AxialElements:
+    """The axial constants of the elements centred at ``depth_m`` (N,) [m], each ``length_m`` long (MODEL.md 9.1)."""
+    p, b, w = cfg.pipe, cfg.bha, cfg.well
+    n = depth_m.shape[0]
+    e = b.youngs_modulus_pa  # the pipe's steel: the torque-drag's E too
+    area = math.pi / 4.0 * (p.od_m**2 - p.id_m**2)
+    inner = math.pi / 4.0 * p.id_m**2
+    rho_m = w.mud_density_kg_m3
+    k = np.full(n + 1, e * area / length_m)
+    k[-1] = 2.0 * e * area / length_m
+    k[0] = 1.0 / (1.0 / line_stiffness_n_m(cfg) + length_m / (2.0 * e * area))
+    t_c = _tangents(cfg, depth_m)
+    inc = np.arccos(np.clip(t_c[:, 2], -1.0, 1.0))
+    t_a = _tangents(cfg, depth_m - length_m / 2.0)
+    t_b = _tangents(cfg, depth_m + length_m / 2.0)
+    d = t_b - t_a  # the soft string's t2 - t1 over the element
+    t_mid = t_a + t_b
+    t_mid /= np.linalg.norm(t_mid, axis=1, keepdims=True)
+    w_b = (p.density_kg_m3 - rho_m) * G_ACC * area
+    q = w_b * length_m * (np.array([0.0, 0.0, 1.0]) - t_mid[:, 2:3] * t_mid)
+    mu_el = np.where(depth_m <= w.casing_shoe_md_m, p.friction_cased, p.friction_open_hole)
+    mu = viscosity_of(cfg)
+    r_hole = w.hole_diameter_m / 2.0
+    drag = 2.0 * math.pi * mu * length_m / math.log(r_hole / (p.od_m / 2.0))
+    a_c = math.pi / 4.0 * (b.collar_od_m**2 - b.collar_id_m**2)
+    a_ci = math.pi / 4.0 * b.collar_id_m**2
+    inc_bit = math.radians(w.inclination_deg)
+    return AxialElements(
+        mass_kg=np.full(n, (p.density_kg_m3 * area + rho_m * inner) * length_m), stiffness_n_m=k,
+        gravity_n=w_b * length_m * np.cos(inc), drag_n_s_m=np.full(n, drag),
+        inclination_rad=inc, bha_mass_kg=(b.density_kg_m3 * a_c + rho_m * a_ci) * b.length_m,
+        bha_gravity_n=(b.density_kg_m3 - rho_m) * G_ACC * a_c * b.length_m * math.cos(inc_bit),
+        bha_drag_n_s_m=2.0 * math.pi * mu * b.length_m / math.log(r_hole / (b.collar_od_m / 2.0)),
+        tangent_change_sq=np.einsum("ij,ij->i", d, d), tangent_change_dot_load=np.einsum("ij,ij->i", d, q),
+        load_sq=np.einsum("ij,ij->i", q, q), friction=mu_el.astype(float))
+
+
+def pack_axial(p_tors: np.ndarray, cfg: Config, ax: AxialElements) -> np.ndarray:
+    """The distributed string's packed parameters ``p_tors`` extended by the axial block (P_AX points to it)."""
+    n = int(p_tors[R.P_NEL])
+    pa = p_tors.shape[0]
+    p = np.zeros(pa + AX.param_size(n))
+    p[:pa] = p_tors
+    p[R.P_AX] = pa
+    h, k = cfg.hoist, rgd_constants(cfg)
+    q = p[pa:]
+    q[AX.AP_MODE] = AX.HOIST_MODES[h.mode]
+    q[AX.AP_KTOP] = ax.stiffness_n_m[0]
+    q[AX.AP_MB], q[AX.AP_GB], q[AX.AP_CB] = ax.bha_mass_kg, ax.bha_gravity_n, ax.bha_drag_n_s_m
+    q[AX.AP_KBHA] = ax.stiffness_n_m[-1]
+    q[AX.AP_WF], q[AX.AP_KC], q[AX.AP_TCW], q[AX.AP_TFW] = k["wf_n"], k["kc_n_m"], k["tcw_m"], k["tfw_m"]
+    q[AX.AP_SECTOR] = 2.0 * math.pi / cfg.bit.blades
+    q[AX.AP_NCELL] = cfg.bit.surface_cells
+    q[AX.AP_KP], q[AX.AP_KI] = h.autodriller_kp_m_s_n, h.autodriller_ki_m_s2_n
+    q[AX.AP_VMAX], q[AX.AP_AMAX] = h.max_block_speed_m_s, h.max_block_accel_m_s2
+    q[AX.AP_HOOKREF] = ax.off_bottom_hook_load_n
+    q[AX.AP_BITM] = AX.BIT_MODELS[cfg.bit.model]
+    q[AX.AP_RBIT] = bit_radius_m(cfg)
+    m0 = AX.N_AX_SCALAR_PARAM
+    q[m0:m0 + n] = ax.mass_kg
+    q[m0 + n:m0 + 2 * n + 1] = ax.stiffness_n_m
+    q[m0 + 2 * n + 1:m0 + 3 * n + 1] = ax.gravity_n
+    q[m0 + 3 * n + 1:m0 + 4 * n + 1] = ax.drag_n_s_m
+    for k, arr in enumerate((ax.tangent_change_sq, ax.tangent_change_dot_load, ax.load_sq, ax.friction)):
+        q[m0 + (4 + k) * n + 1:m0 + (5 + k) * n + 1] = arr
+    return p
+
+
+def static_state(cfg: Config, ax: AxialElements, wob_n: float, phi_rad: float, off_bottom: bool) -> np.ndarray:
+    """The axial state block of the string hanging still, rotating (no axial friction), block at 0: with the bit
+    on bottom under ``wob_n`` [N] (the surface cut flat at the depth that gives it: the wear flats carry up to
+    W_f, the cutting depth the rest), or off bottom (WOB 0, the hole bottom hoist.off_bottom_clearance_m below the bit)."""
+    n, ncell = ax.mass_kg.shape[0], cfg.bit.surface_cells
+    wob = 0.0 if off_bottom else float(wob_n)
+    t_bha = ax.bha_gravity_n - wob  # tension of the spring above the BHA
+    tension = t_bha + np.cumsum(ax.gravity_n[::-1])[::-1]  # (N,) tension of spring i (above element i)
+    k = ax.stiffness_n_m
+    u = np.cumsum(tension / k[:n])
+    zb = u[-1] + t_bha / k[n]
+    out = np.zeros(AX.state_size(n, ncell))
+    out[:n] = u
+    b = 2 * n
+    out[b + AX.AS_ZB] = zb
+    out[b + AX.AS_PHISW] = phi_rad
+    out[b + AX.AS_ZSW] = zb
+    if off_bottom:
+        bottom = zb + cfg.hoist.off_bottom_clearance_m
+    else:
+        kc = rgd_constants(cfg)
+        bottom = zb - max(wob - kc["wf_n"], 0.0) / kc["kc_n_m"]
+    out[b + AX.AS_DEEP] = bottom
+    out[b + AX.N_AX_SCALAR_STATE:] = bottom
+    return out
+
+
+__all__ = ["AxialElements", "axial_elements", "axial_on", "bit_radius_m",
+           "line_stiffness_n_m", "pack_axial", "rgd_constants", "static_state", "steady_cut"]
