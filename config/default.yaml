@@ -55,11 +55,20 @@
       stick_band_m_s: 0.01  # karnopp: slip speed below which a contact holds (up to its static limit); a finite value in (0, 1] m/s
       stick_time_s: 0.005  # karnopp: time constant with which a held contact's slip speed relaxes to zero; a finite value in (0, 1] s
     bit:
+      model: seed  # seed = Eq. 14 with the WOB imposed | rgd = cutting + wear-flat contact of a PDC bit with the depth of cut (MODEL.md 9.3); one of 'seed', 'rgd'
       wob_n: 20000.0  # weight on bit (Table 1); must stay below buckling; a finite value in [0, 1e+06] N
       b0_m: 0.014  # b0: bit-rock torque scale ('rock strength'); a finite value in [0, 1] m
       b1_s_rad: 1.51  # b1 (Table 1); a finite value in (0, 1000] s/rad
       b2_s_rad: 8.5  # b2 (Table 1); a finite value in [0, 1000] s/rad
       b3_s2_rad2: 5.47  # b3 (Table 1); a finite value in [0, 1000] s^2/rad^2
+      rock_strength_pa: 100000000.0  # rgd: intrinsic specific energy epsilon of the rock (NORCE Detournay.cs; Richard et al. 2007: 10-300 MPa); a finite value in (0, 1e+10] Pa
+      cutting_ratio: 0.8  # rgd: zeta, ratio of the axial to the tangential cutting force (NORCE; Detournay & Defourny 1992: 0.5-0.8); a finite value in (0, 5]
+      contact_stress_pa: 60000000.0  # rgd: sigma, contact stress under the wear flats (NORCE); a finite value in [0, 1e+10] Pa
+      wear_flat_length_m: 0.005  # rgd: l, total wear-flat length per blade (NORCE); a finite value in [0, 0.1] m
+      blades: 5  # rgd: number of blades n of the PDC bit (NORCE); a finite value in [1, 20]
+      bit_rock_friction: 0.9  # rgd: mu_b, friction under the wear flats (NORCE); a finite value in [0, 5]
+      geometry_factor: 1.0  # rgd: gamma, the bit's friction geometry (1 for a flat face; NORCE); a finite value in [0, 5]
+      surface_cells: 128  # rgd: cells of the rock-surface profile over one blade sector (the depth-of-cut history; MODEL.md 9.3); a finite value in [8, 4096]
     drive:
       mode: pi  # pi = the rig's speed-controlled drive (inertia, stiff digital PI, torque and torque-rate limits; MODEL.md 3.8) | speed = ideal kinematic drive (the seed's: perfect reflection at the top) | torque = torque setpoint; one of 'pi', 'speed', 'torque'
       controller: none  # stick-slip controller on the speed setpoint: none | softspeed (impedance-matched) | ztorque (torque feedback); docs/CONTROL.md; one of 'none', 'softspeed', 'ztorque'
@@ -74,6 +83,18 @@
       speed_slew_rpm_s: 0.0  # speed setpoint slew limit; 0 = none; a finite value in [0, 10000] rpm/s
       wob_slew_n_s: 0.0  # WOB setpoint slew limit; 0 = none; a finite value in [0, 1e+07] N/s
       command_timeout_s: 0.0  # stale-setpoint timeout; 0 = hold the last setpoint forever; a finite value in [0, 3600] s
+    hoist:
+      mode: wob  # wob = the WOB imposed at the bit, no axial string (the seed's) | autodriller = axial string, the twin's autodriller moves the block to hold cmd/wob | block_velocity = axial string, the block follows cmd/block_velocity (MODEL.md 9.2); one of 'wob', 'autodriller', 'block_velocity'
+      lines: 10  # lines strung between crown and travelling block; a finite value in [2, 24]
+      line_diameter_m: 0.0349  # drilling-line diameter (1-3/8 in); a finite value in [0.005, 0.1] m
+      line_fill_factor: 0.4  # metallic area / d^2 of the line (6x19 IWRC: 0.40); a finite value in [0.1, 0.785]
+      line_modulus_pa: 100000000000.0  # effective Young's modulus of the wire rope (6x19 IWRC: about 100 GPa); a finite value in [1e+09, 3e+11] Pa
+      line_length_m: 30.0  # crown-to-block length of each line; a finite value in [1, 100] m
+      max_block_speed_m_s: 1.0  # drawworks speed limit (both directions); a finite value in (0, 5] m/s
+      max_block_accel_m_s2: 0.5  # drawworks acceleration limit; a finite value in (0, 20] m/s^2
+      off_bottom_clearance_m: 0.3  # sim.initial_state = off_bottom: the bit's height above the hole bottom (picked up before spinning up); a finite value in [0, 100] m
+      autodriller_kp_m_s_n: 1.0e-06  # autodriller WOB loop: block speed per N of WOB error (time constant 1/(kp k_string): 7 s on 5000 m of 5-in pipe); a finite value in [0, 0.01] m/(s*N)
+      autodriller_ki_m_s2_n: 5.0e-08  # autodriller integral gain (the ROP it settles at; zero at ki/kp = 0.05 1/s); a finite value in [0, 0.01] m/(s^2*N)
     controller:
       impedance_n_m_s_rad: 0.0  # Z the controller matches; 0 = the pipe's J_p sqrt(G rho) (510 for 5-in pipe); a finite value in [0, 1e+06] N*m*s/rad
       period_s: 0.0  # stick-slip period the controller is tuned to; 0 = 2 pi/w_1 of the string with the top fixed (the node: estimated from the surface torque); a finite value in [0, 100] s

@@ -149,11 +149,11 @@ def element_resist(w, m_ext, j, tf, c, p):
 
 
 @njit
-def rhs_axial(s, u, p, ds, o):
+def rhs_axial(s, u, p, ds, o, fr, want_fr):
     """d state/dt of the axial-torsional string (axial.py's docstring; MODEL.md 9): the torsional string's rows
     with each element's friction against its resultant sliding velocity, the axial rows, the BHA with the bit
     force of the depth of cut, the block; the held entries (block velocity, autodriller integral, the cut
-    surface) have zero rate."""
+    surface) have zero rate. With ``want_fr`` each element's friction torque [N m] goes to ``fr`` (N,)."""
     n = int(p[R.P_NEL])
     oj, ok, oc = P_EL, P_EL + n, P_EL + 2 * n + 1
     th0, w0 = R.N_STATE, R.N_STATE + n
@@ -200,6 +200,8 @@ def rhs_axial(s, u, p, ds, o):
         ds[sa + i] = va
         ds[sa + n + i] = (f_ext - ra) / p[am + i]
         friction += ft
+        if want_fr:
+            fr[i] = ft
         t_above = t_below
         ta_above = ta_below
     R.drive_rhs(s, u, p, t_top, ds, o)
@@ -217,7 +219,7 @@ def rhs(s, u, p, ds, o):
         R.rhs(s, u, p, ds, o)
         return
     if p[R.P_AX] != 0.0:
-        rhs_axial(s, u, p, ds, o)
+        rhs_axial(s, u, p, ds, o, ds, False)
         return
     oj, ok, oc, ot = P_EL, P_EL + n, P_EL + 2 * n + 1, P_EL + 3 * n + 1
     th0, w0 = R.N_STATE, R.N_STATE + n
@@ -250,6 +252,9 @@ def element_friction(s, p, out):
     """Friction torque [N m] of each element at state ``s`` into ``out`` (N,) (the hold's share in the stick
     band, the sliding law's outside it)."""
     n = int(p[R.P_NEL])
+    if p[R.P_AX] != 0.0:  # the axial string's law (its inputs do not enter the elements' friction)
+        rhs_axial(s, np.zeros(R.N_INPUT), p, np.empty(s.shape[0]), np.empty(R.N_OUT), out, True)
+        return
     ok, oc, ot, w0 = P_EL + n, P_EL + 2 * n + 1, P_EL + 3 * n + 1, R.N_STATE + n
     t_above = p[ok] * (s[R.S_TD] - s[R.N_STATE])
     for i in range(n):

@@ -56,10 +56,10 @@ class Snapshot:
     t_s: float
     state: np.ndarray  # (9 + 2N,)
     outputs: np.ndarray  # (13,)
-    commands: np.ndarray  # (3,) applied speed [rad/s], WOB [N], top-drive torque [N m]
+    commands: np.ndarray  # (4,) applied speed [rad/s], WOB [N], top-drive torque [N m], block velocity [m/s]
     torque_loss_n_m: float
     fault: str
-    targets: np.ndarray | None = None  # (3,) the setpoints; = commands except during the off_bottom start
+    targets: np.ndarray | None = None  # (4,) the setpoints; = commands except during the off_bottom start
     element_friction_n_m: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # (N,)
     control: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # drive_control.STATE_NAMES
     axial: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # the axial block (axial.py)
@@ -385,7 +385,7 @@ class Simulator:
         return t, states, outs
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Copies of (state (9 + 2N,), commands (3,), packed parameters (distributed.param_size(N),), drive control
+        """Copies of (state (9 + 2N [+ the axial block],), commands (rotor.N_INPUT,), packed parameters (distributed.param_size(N),), drive control
         (drive_control.N_CTL,)): one row of the batch engine."""
         return self._s.copy(), self._cmd.copy(), self._p.copy(), self._c.copy()
 

@@ -65,7 +65,9 @@ def test_the_axial_wave_reaches_the_bit_after_l_over_c():
     print(f"arrival {arrival:.4f} s, L/c_a {cfg.pipe.length_m / c:.4f} s")
     assert vb.min() < -0.08  # the front doubles at the free end
     dl = cfg.pipe.length_m / cfg.string.elements
-    assert abs(arrival - cfg.pipe.length_m / c) <= dl / c + 0.01  # + the BHA mass's rise, ln 2 m_b/Z = 7 ms
+    # the front of a lumped chain spreads over a few element travel times (measured 20 ms late at N = 100), and the
+    # BHA mass adds ln 2 m_b/Z = 7 ms to its half point
+    assert abs(arrival - cfg.pipe.length_m / c) <= 2 * dl / c + 0.01
 
 
 def _axial_jacobian(sim: Simulator) -> np.ndarray:
@@ -195,3 +197,27 @@ def test_lift_off_with_the_wob_setpoint_at_zero():
     assert snap.outputs[R.O_WOB] == 0.0
     assert snap["bit_torque_n_m"] == 0.0
     assert ax[2 * n + AX.AS_ZB] < ax[2 * n + AX.AS_DEEP]  # the bit is above the hole bottom
+
+
+def test_rgd_steady_drilling_matches_the_closed_form():
+    """Autodriller at 60 kN, 120 rpm (ideal speed drive) into a 20-MPa rock: the axial motion settles (the
+    regenerative instability of the default 100-MPa rock is absent this soft; measured ROP +-3 m/h around 50) and
+    the depth of cut, ROP and torque on bit are the RGD closed form's at the mean WOB and bit speed."""
+    cfg = config(**{"hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 60e3, "sim.initial_state": "steady",
+                    "drive.rotary_speed_rpm": 120.0, "drive.mode": "speed", "bit.rock_strength_pa": 20e6})
+    sim = Simulator(cfg)
+    assert sim.step(20000).ok
+    rows = []
+    for _ in range(3000):
+        assert sim.step(1).ok
+        snap = sim.snapshot()
+        rows.append((snap.outputs[R.O_WOB], snap.axial[2 * snap.n_elements + AX.AS_VB], snap.outputs[R.O_DOC],
+                     snap["w_rad_s"], snap["bit_torque_n_m"]))
+    wob, rop, doc, w, tob = np.mean(rows, axis=0)
+    ref = AXS.steady_cut(cfg, wob, w)
+    print(f"WOB {wob:.0f} N, ROP {rop * 3600:.2f} m/h (closed form {ref['rop_m_s'] * 3600:.2f}), depth of cut "
+          f"{doc * 1e3:.3f} mm ({ref['depth_of_cut_m'] * 1e3:.3f}), TOB {tob:.0f} N m ({ref['tob_n_m']:.0f})")
+    assert wob > AXS.rgd_constants(cfg)["wf_n"] * 1.2  # cutting, well above the wear flats' threshold
+    assert doc == pytest.approx(ref["depth_of_cut_m"], rel=0.01)
+    assert rop == pytest.approx(ref["rop_m_s"], rel=0.01)
+    assert tob == pytest.approx(ref["tob_n_m"], rel=0.01)

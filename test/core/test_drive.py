@@ -98,7 +98,7 @@ def test_set_state_with_its_start_clock_continues_the_off_bottom_start_exactly()
     for sim in (first, second, restarted):
         sim.step(3000)  # through the rest of the spin-up, off bottom and the WOB ramp
     assert np.array_equal(first.snapshot().state, second.snapshot().state)
-    assert list(first.commands) == list(second.commands) == [cfg.drive.rotary_speed_rpm * math.pi / 30, 2e4, 0.0]
+    assert list(first.commands) == list(second.commands) == [cfg.drive.rotary_speed_rpm * math.pi / 30, 2e4, 0.0, 0.0]
     assert restarted.commands[R.U_WOB] == 0.0  # still spinning up: its clock started again at 0
     with pytest.raises(ValueError, match="t_s"):
         second.set_state(s, t_s=-1.0)

@@ -71,20 +71,21 @@ def test_a_stuck_bha_holds_on_the_bit_and_rolls_without_slip_on_the_wall():
                                  "sim.initial_state": "rest", "bha.eccentricity_m": 0.0})
     s, u, p, _ = Simulator(cfg).kernel_arrays()
     ds, o = np.zeros_like(s), np.zeros(R.N_OUT)
-    R.bha_rhs(s, u, p, 0.0, 0.0, ds, o)
+    wob = u[R.U_WOB]
+    R.bha_rhs(s, u, p, 0.0, 0.0, ds, o, wob, 0.0)
     assert o[R.O_CONTACT] == 1.0 and o[R.O_FN] > 0.0
     cap_bit = bit_torque(p[R.P_DV] / p[R.P_R], u[R.U_WOB], p[R.P_B0], p[R.P_B1], p[R.P_B2], p[R.P_B3])
     cap_wall = p[R.P_MUS] * o[R.O_FN] * p[R.P_R]
     assert cap_bit > 100.0 and cap_wall > 0.5 * cap_bit
     for torque in (0.2 * cap_bit, 0.99 * cap_bit):
-        R.bha_rhs(s, u, p, torque, 0.0, ds, o)
+        R.bha_rhs(s, u, p, torque, 0.0, ds, o, wob, 0.0)
         assert abs(ds[R.S_W]) <= 1e-12 * torque / p[R.P_J] and abs(ds[R.S_VX]) <= 1e-12
         assert o[R.O_TBIT] == pytest.approx(torque, rel=1e-12)  # the bit carries it all
-    R.bha_rhs(s, u, p, 1.4 * cap_bit, 0.0, ds, o)
+    R.bha_rhs(s, u, p, 1.4 * cap_bit, 0.0, ds, o, wob, 0.0)
     slip_rate = -(-1.0) * ds[R.S_VX] + p[R.P_R] * ds[R.S_W]  # v_r' at x = 0 on the low side (n = (0, -1))
     assert ds[R.S_W] > 0.01 * cap_bit / p[R.P_J] and abs(slip_rate) <= 1e-9 * ds[R.S_W] * p[R.P_R]
     assert abs(o[R.O_FT]) <= cap_wall / p[R.P_R]
-    R.bha_rhs(s, u, p, 3.0 * (cap_bit + cap_wall), 0.0, ds, o)
+    R.bha_rhs(s, u, p, 3.0 * (cap_bit + cap_wall), 0.0, ds, o, wob, 0.0)
     assert o[R.O_FT] == pytest.approx(cap_wall / p[R.P_R], rel=1e-12)  # it slips at mu_s F_n
 
 

@@ -164,9 +164,10 @@ def test_setpoints_message_round_trips_exactly():
     back = C.setpoint_values(deserialize_message(serialize_message(msg), type(msg)))
     assert list(back) == list(C.SETPOINT_KEYS)
     assert (back["twin_time_s"], back["sim_time_s"]) == (12.345678901234567, snap.t_s)
-    assert [back[k] for k in ("rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m")] == list(snap.commands)
-    assert [back[k] for k in ("target_rotary_speed_rad_s", "target_wob_n", "target_top_drive_torque_n_m")] == \
-        [1.0 / 3.0, 12345.678901234567, 0.0]
+    assert [back[k] for k in ("rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m", "block_velocity_m_s")] == \
+        list(snap.commands)
+    assert [back[k] for k in ("target_rotary_speed_rad_s", "target_wob_n", "target_top_drive_torque_n_m",
+                              "target_block_velocity_m_s")] == [1.0 / 3.0, 12345.678901234567, 0.0, 0.0]
     assert back["rotary_speed_rad_s"] < back["target_rotary_speed_rad_s"]
     assert back["drive_pi_integral_rad"] == snap.state[R.S_ZPI] != 0.0
     assert msg.header.stamp == STAMP and msg.header.frame_id == C.FRAME_ID
