@@ -103,3 +103,4 @@
       whirl_dead_band_rad_s: 0.1  # whirl 'none' when |mean whirl rate| is at most this; a finite value in [0, 100] rad/s
       whirl_dead_band_fraction: 0.1  # ... or at most this fraction of |mean BHA speed|; a finite value in [0, 10]
       whirl_min_radius_m: 0.0001  # whirl not evaluated below this RMS orbit radius; a finite value in [0, 1] m
+      change_fraction: 0.1  # a setpoint change restarts settling only when it moves a setpoint by more than this fraction of its value at the last marked change (any move from 0): a controller's small modulation is no new operating point (0: every change); a finite value in [0, 10]

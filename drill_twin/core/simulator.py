@@ -211,6 +211,7 @@ class Simulator:
         old_layout = backup[1].shape
         if monitor is self._monitor and cfg != self._cfg:  # a new operating point: the window settles again
             monitor.mark_change(self.t_s)
+            self._marked = self._target.copy()
         self._cfg, self._monitor = cfg, monitor
         if self._p.shape != old_layout:
             self.reset()
@@ -243,9 +244,17 @@ class Simulator:
             self._apply(self._procedure_commands(new))
         else:
             self._apply(new)
-        if not np.array_equal(new, self._target):  # the same setpoint again is no change (a rig resends it)
+        if self._moved(new):  # the same setpoint again, or a controller's small modulation, is no change
             self._monitor.mark_change(self.t_s)
+            self._marked = new.copy()
         self._target = new
+
+    def _moved(self, new: np.ndarray) -> bool:
+        """Whether setpoints ``new`` are a new operating point: a move by more than vibration.change_fraction of
+        a setpoint's value at the last marked change (or at the start), or any move from 0."""
+        step = np.abs(new - self._marked)
+        return bool(np.any(step > self._cfg.vibration.change_fraction * np.abs(self._marked))
+                    or np.any((self._marked == 0.0) & (step > 0.0)))
 
     def _apply(self, applied: np.ndarray) -> None:
         """Make ``applied`` the kernel's inputs, recomputing the pipe loads when the WOB changed."""
@@ -288,6 +297,7 @@ class Simulator:
         if mode not in ("rest", "steady", "off_bottom"):
             raise ParameterError("sim.initial_state", mode, "'rest', 'steady' or 'off_bottom'")
         self._steps = 0
+        self._marked = self._target.copy()  # the operating point settling is measured from (set_commands)
         self._procedure = mode == "off_bottom"
         self._apply(self._procedure_commands(self._target) if self._procedure else self._target.copy())
         s = np.zeros(D.state_size(int(self._p[R.P_NEL])))

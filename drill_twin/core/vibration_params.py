@@ -53,6 +53,10 @@ class VibrationParams:
     whirl_dead_band_fraction: float = setting(0.1, "-", 0.0, 10.0, "... or at most this fraction of |mean BHA "
                                               "speed|")
     whirl_min_radius_m: float = setting(1e-4, "m", 0.0, 1.0, "whirl not evaluated below this RMS orbit radius")
+    change_fraction: float = setting(0.1, "-", 0.0, 10.0, "a setpoint change restarts settling only when it moves "
+                                     "a setpoint by more than this fraction of its value at the last marked "
+                                     "change (any move from 0): a controller's small modulation is no new "
+                                     "operating point (0: every change)")
 
     @property
     def block_s(self) -> float:

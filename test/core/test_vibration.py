@@ -489,10 +489,38 @@ def test_the_simulator_marks_a_change_of_setpoint_but_not_the_same_setpoint_agai
     speed, wob, _ = sim.targets
     sim.set_commands(rotary_speed_rad_s=speed, wob_n=wob)  # a rig controller resending its setpoints
     assert sim.step(10).ok and not sim.vibration()["settling"]
-    sim.set_commands(rotary_speed_rad_s=speed * 0.9)
+    sim.set_commands(rotary_speed_rad_s=speed * 0.8)
     assert sim.step(500).ok
     v = sim.vibration()
     assert v["settling"] and v["since_change_s"] == pytest.approx(0.5)
     assert sim.step(1500).ok and not sim.vibration()["settling"]
     sim.update(**{"bit.wob_n": wob * 0.8})  # a reconfiguration is a new operating point too
+    assert sim.step(10).ok and sim.vibration()["settling"]
+
+
+def test_a_controllers_small_modulation_is_no_new_operating_point_but_a_drift_away_is():
+    """A stick-slip controller commanding cmd/rotary_speed at the sample rate used to keep vibration/state
+    'settling' for ever: every command was a change. Only a move beyond vibration.change_fraction (default 10 %)
+    of the setpoint at the last marked change restarts settling, and small moves that add up to one do."""
+    from drill_twin.core.simulator import Simulator
+
+    from core_helpers import make_config
+
+    sim = Simulator(make_config(**{"vibration.window_s": 2.0, "vibration.n_blocks": 4}))
+    assert sim.step(2500).ok and not sim.vibration()["settling"]
+    speed = float(sim.targets[0])
+    for k in range(200):  # +-5 % at 100 Hz for 2 s: the controller's modulation
+        sim.set_commands(rotary_speed_rad_s=speed * (1.0 + 0.05 * math.sin(0.3 * k)))
+        assert sim.step(10).ok
+    assert not sim.vibration()["settling"]
+    for k in range(1, 8):  # a drift of 1.5 % per command: the 7th is 10.5 % from the marked speed
+        sim.set_commands(rotary_speed_rad_s=speed * (1.0 + 0.015 * k))
+        assert sim.step(10).ok
+        assert sim.vibration()["settling"] == (k == 7), k
+    sim.set_commands(wob_n=0.0)
+    sim.set_commands(wob_n=1.0)  # any move from zero is a change
+    assert sim.step(2100).ok and not sim.vibration()["settling"]
+    sim.set_commands(wob_n=1.05)  # 5 % of the marked 1 N
+    assert sim.step(10).ok and not sim.vibration()["settling"]
+    sim.set_commands(wob_n=2.0)  # 100 % of it
     assert sim.step(10).ok and sim.vibration()["settling"]
