@@ -187,12 +187,17 @@ def test_interrupted_run_leaves_no_partial_file(work):
     proc = subprocess.Popen([str(CLI), "simulate", "--duration", "5000", "--out", "a.mcap", "--csv", "a.csv",
                              "--no-progress"], cwd=work, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env)
-    deadline = time.monotonic() + 300  # an upper bound: a cold numba cache compiles for a minute or more first, and
-    while not any(p.stat().st_size > 0 for p in work.glob(".a.csv.*")) and time.monotonic() < deadline:
-        time.sleep(0.05)  # until the run is streaming into its temporary files (a Ctrl-C inside numba's compiler
-    assert any(p.stat().st_size > 0 for p in work.glob(".a.csv.*")), "the run did not start streaming"  # waits)
-    assert list(work.glob(".a.mcap.*")), "the run did not start writing"
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:
+        deadline = time.monotonic() + 300  # an upper bound: a cold numba cache compiles for a minute or more first,
+        while not any(p.stat().st_size > 0 for p in work.glob(".a.csv.*")) and time.monotonic() < deadline:
+            time.sleep(0.05)  # until the run is streaming into its temporary files (a Ctrl-C inside numba's
+        assert any(p.stat().st_size > 0 for p in work.glob(".a.csv.*")), "the run did not start streaming"
+        assert list(work.glob(".a.mcap.*")), "the run did not start writing"  # compiler waits)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:  # never leave a 5000-s run behind to load the rest of the suite
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     assert listing(work) == before

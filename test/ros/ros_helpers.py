@@ -46,6 +46,25 @@ def wait_until(pred: Callable[[], Any], timeout: float, interval: float = 0.01) 
         time.sleep(interval)
 
 
+def tap_publisher(node: Node, topic: str, convert: Callable[[Any], Any]) -> list:
+    """Every message that ``node`` (a twin in this process) publishes on ``topic``, converted by ``convert`` at
+    publish time (the twin reuses its message objects). The ground truth of what was sent: a probe subscription
+    is not, on a loaded machine its executor falls behind and its queue drops samples that another subscriber
+    (the dashboard) still receives."""
+    pub = node._pubs[topic]
+    seen: list = []
+    lock = threading.Lock()
+    original = pub.publish
+
+    def publish(msg: Any) -> None:
+        with lock:
+            seen.append(convert(msg))
+        original(msg)
+
+    pub.publish = publish
+    return seen
+
+
 class Collector:
     """Every message of one topic with its receive time (monotonic [s]); thread-safe reads."""
 

@@ -24,7 +24,7 @@ from drill_twin.ros.dashboard_node import DashboardNode  # noqa: E402
 from drill_twin.ros.sim_node import SimNode  # noqa: E402
 
 from dashboard_helpers import launch_browser  # noqa: E402
-from ros_helpers import Collector, RosHarness, twin_config, wait_until  # noqa: E402
+from ros_helpers import Collector, RosHarness, tap_publisher, twin_config, wait_until  # noqa: E402
 
 RPM = 30.0 / math.pi
 #: Names the browser resolves to 127.0.0.1: a DNS-rebinding attacker's, and a foreign web site's.
@@ -45,7 +45,13 @@ class Rig:
         self.string = Collector(ros.probe, JointState, "string/joint_states", 100)
 
     def start_twin(self) -> SimNode:
-        return self.ros.add(SimNode(twin_config(**{"bit.wob_n": 40000.0}), context=self.ros.context))
+        twin = self.ros.add(SimNode(twin_config(**{"bit.wob_n": 40000.0}), context=self.ros.context))
+        # what the twin sent, as the page rounds it (rpm to 3 decimals, kN m to 4; severity to 2)
+        self.sent_rows = tap_publisher(twin, "drive/joint_states", lambda m: (
+            round(m.velocity[0] * RPM, 3), round(m.velocity[1] * RPM, 3), round(m.effort[0] / 1e3, 4),
+            round(m.effort[1] / 1e3, 4)))
+        self.sent_severity = tap_publisher(twin, "vibration/state", lambda m: vib_status(m)[1]["stick_slip_severity"])
+        return twin
 
     def top_drive_rad_s(self) -> float | None:
         m = self.drive.last()
@@ -114,11 +120,8 @@ def test_charts_receive_the_twins_data_and_move(rig, page):
     page_rows = list(zip(rows[1], rows[2], rows[3], rows[4]))
     assert len(page_rows) == 50
 
-    def all_sent():  # the test's probe can lag the dashboard's own subscription by a few samples
-        sent = {(round(m.velocity[0] * RPM, 3), round(m.velocity[1] * RPM, 3), round(m.effort[0] / 1e3, 4),
-                 round(m.effort[1] / 1e3, 4)) for m in rig.drive.msgs()}
-        return all(r in sent for r in page_rows)
-    assert wait_until(all_sent, 2.0), "a chart row that the twin never published"
+    sent = set(list(rig.sent_rows))  # the twin's publisher itself (a probe subscription drops samples under load)
+    assert all(r in sent for r in page_rows), "a chart row that the twin never published"
     assert js(page, "dashboard.orbit[0].length") > 20  # the trail
     n_torque, n_speed = js(page, "[dashboard.torqueChart.data[0].length, dashboard.speedChart.data[0].length]")
     assert n_torque == n_speed > 20  # both charts drawn from the same rows
@@ -167,9 +170,11 @@ def test_regime_banner_matches_vibration_state(rig, page):
     else:
         assert b["t"].startswith(values["regime"].replace("_", "-").upper())
         assert b["bg"] == (STATE_RGB["not_evaluated"] if b["s"] == "not_evaluated" else LEVEL_RGB[level])
-    sev = float(values["stick_slip_severity"])
+    # the severity shown is one the twin published (the page may show an older sample than the probe's last one;
+    # on a loaded machine seconds older, while the window's severity moves by tenths)
     shown = float(page.inner_text("#m-severity"))
-    assert abs(shown - sev) < 0.1  # the 20-s window moves little in the time between the two reads
+    published = [float(v) for v in list(rig.sent_severity) if v != "n/a"]
+    assert any(abs(shown - v) <= 0.005 + 1e-9 for v in published), (shown, published[-5:])
 
 
 def test_rpm_control_changes_the_top_drive_speed(rig, page):
