@@ -331,11 +331,27 @@ def test_param_describe_states_the_enforced_range(ws, twin):
 
 
 def test_service_call_reset(ws, twin):
+    _, log = twin
+    done = r"reset: initial state restored"
+    before = len(re.findall(done, log.read_text()))
     out = ws.run(f"ros2 service call {NS}/reset std_srvs/srv/Trigger", timeout=30)
+    if (out.returncode != 0 and "making request" in out.stdout and len(re.findall(done, log.read_text())) > before
+            and "failed to send response" not in log.read_text()):
+        # The twin took the request and answered it (its log says so, with no "failed to send response"), but the
+        # CLI never received the answer: every thread of `ros2 service call` idle in spin_until_future_complete, in
+        # a loaded clean-clone run. A response lost between the Fast DDS endpoints while they are still matching
+        # (rmw_fastrtps#842, open for Jazzy); Jazzy's `ros2 service call` has no timeout and waits for ever. The
+        # twin did its part, so the CLI is asked once more, loudly; a twin that did not answer still fails here.
+        print(f"ros2 service call: the twin answered but the response was lost in transport; calling again\n"
+              f"{out.stderr[-1500:]}")
+        before = len(re.findall(done, log.read_text()))
+        out = ws.run(f"ros2 service call {NS}/reset std_srvs/srv/Trigger", timeout=30)
     assert out.returncode == 0, out.stdout + out.stderr
     assert re.search(r"success=True, message='initial state restored at twin time [0-9.]+ s'", out.stdout), out.stdout
-    _, log = twin
-    assert _wait_for(log, r"\[INFO\] .*reset: initial state restored", 5), log.read_text()[-2000:]
+    end = time.monotonic() + 5 * SLACK
+    while len(re.findall(done, log.read_text())) <= before and time.monotonic() < end:
+        time.sleep(0.2)
+    assert len(re.findall(done, log.read_text())) > before, log.read_text()[-2000:]
 
 
 def _mcap_topics(path: Path) -> dict[str, list]:
