@@ -486,7 +486,7 @@ def test_the_simulator_marks_a_change_of_setpoint_but_not_the_same_setpoint_agai
     sim = Simulator(make_config(**{"vibration.window_s": 2.0, "vibration.n_blocks": 4}))
     assert sim.step(2500).ok
     assert not sim.vibration()["settling"]  # 2.5 s > one 2-s window since the start
-    speed, wob, _ = sim.targets
+    speed, wob = sim.targets[:2]
     sim.set_commands(rotary_speed_rad_s=speed, wob_n=wob)  # a rig controller resending its setpoints
     assert sim.step(10).ok and not sim.vibration()["settling"]
     sim.set_commands(rotary_speed_rad_s=speed * 0.8)
