@@ -211,11 +211,11 @@ class Simulator:
         monitor = self._monitor
         if cfg.vibration != self._cfg.vibration or cfg.sim.dt_s != self._cfg.sim.dt_s:
             monitor = VibrationMonitor(cfg.vibration, cfg.sim.dt_s)  # new thresholds or window: start afresh
-        backup = self._eq, self._p, self._wob_crit, self._el, self._c
+        backup = self._eq, self._p, self._wob_crit, self._el, self._c, self._ax
         try:
             self._build(cfg)
         except Exception:
-            self._eq, self._p, self._wob_crit, self._el, self._c = backup
+            self._eq, self._p, self._wob_crit, self._el, self._c, self._ax = backup
             raise
         old_layout = backup[1].shape
         if monitor is self._monitor and cfg != self._cfg:  # a new operating point: the window settles again
