@@ -216,7 +216,9 @@ def test_a_best_effort_setpoint_publisher_gets_a_warn_naming_the_topic_and_the_f
             return "cmd/rotary_speed: a publisher offers incompatible QoS (RELIABILITY)" in warned.err
         warned.err = ""
         assert wait_until(warned, 5.0), warned.err
-        line = next(ln for ln in warned.err.splitlines() if "incompatible QoS" in ln)
+        # the twin's line (the probe's own publisher logs "requesting incompatible QoS" too, in either order)
+        line = next(ln for ln in warned.err.splitlines()
+                    if "cmd/rotary_speed: a publisher offers incompatible QoS (RELIABILITY)" in ln)
         assert "[WARN]" in line and "[drill_twin]" in line
         assert "ros2 topic pub --qos-reliability reliable cmd/rotary_speed std_msgs/msg/Float64" in line
         assert twin.context.ok() and twin.loop.running  # the twin keeps running
