@@ -156,14 +156,19 @@ def check_timing(log_path, rate, ros, tmp_path):
     # scheduler of a loaded machine does not delay the next one. So the spacing is checked by its median, and every
     # send against its deadline: a bound in ms, not per interval (4 ms late on a 14-ms interval is 26 %).
     # (the received spacing adds this process's own scheduling, which is not the player's: printed above, and its
-    # total span checked below; its median was 7 % with a busy loop per core)
+    # rate checked below; its median was 7 % with a busy loop per core)
     assert statistics.median(sent) < 0.05
     t_log0, t_src0 = original[0].log_time_ns, got[0][3]
     late = [abs((src - t_src0) - (m.log_time_ns - t_log0) / rate) / 1e9 for m, (*_, src) in zip(original, got)]
     worst = max(range(len(late)), key=late.__getitem__)
     assert late[worst] < 0.025, f"message {worst} sent {late[worst] * 1e3:.1f} ms off its deadline"
-    span = (got[-1][2] - got[0][2]) / 1e9
-    assert span == pytest.approx(sum(want), rel=0.02)
+    # Received here at the same rate: each reception's offset from its deadline, compared between the first and the
+    # last quarter by their medians. Not the first-to-last span: one delivery delayed by this process's scheduling
+    # (27 ms, once, in a clean-clone CI run) moves an endpoint, not the rate, and a median ignores it.
+    offset = [(rx - got[0][2]) / 1e9 - (m.log_time_ns - t_log0) / rate / 1e9 for m, (_, _, rx, _) in zip(original, got)]
+    quarter = max(len(offset) // 4, 1)
+    drift = statistics.median(offset[-quarter:]) - statistics.median(offset[:quarter])
+    assert abs(drift) < 0.02 * sum(want), f"received {drift * 1e3:+.1f} ms off the log's spacing over {sum(want):.2f} s"
 
 
 def relative_errors(have: list[float], want: list[float]) -> list[float]:
