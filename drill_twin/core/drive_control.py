@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import rotor as R
 from ._jit import njit
@@ -191,6 +190,8 @@ def first_torsional_frequency(cfg) -> float:
     jb = bha_polar_inertia(cfg)
     top = math.pi * c / (2.0 * p.length_m)  # tan's first pole
     f = lambda w: math.tan(w * p.length_m / c) - gj / (c * jb * w)  # noqa: E731 - a local root function
+    from scipy.optimize import brentq  # here, not at the top: scipy.optimize costs sim_node 0.35 s of start-up
+
     return brentq(f, 1e-9 * top, top * (1.0 - 1e-12), xtol=1e-12)
 
 
