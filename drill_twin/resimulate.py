@@ -24,9 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from .config_io import load_config, parameters_section
+from .config_io import load_config, load_yaml_strict, parameters_section
 from .core import rotor as R
 from .core.params import RENAMED, legacy_keys
 from .core.errors import ParameterError
@@ -107,7 +106,8 @@ def _config_from_log(log) -> str:
 
 
 def _config(log, path) -> Config:
-    params = parameters_section(yaml.safe_load(_config_from_log(log)), f"{path} (recorded configuration)")
+    where = f"{path} (recorded configuration)"  # a damaged record that no CRC covers: one line, not a traceback
+    params = parameters_section(load_yaml_strict(_config_from_log(log), where), where)
     recorded = flatten_mapping(params)
     # A log written before a model setting existed was made by the model of its time: fill those keys as it had them.
     legacy = legacy_keys(recorded)

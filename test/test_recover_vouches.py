@@ -98,7 +98,7 @@ def test_a_zero_crc_chunk_with_a_flipped_bit_is_dropped(small, tmp_path):
     assert drill_twin("resimulate", "flip.mcap", cwd=tmp_path).returncode == 2
     out = drill_twin("recover", "flip.mcap", "fixed.mcap", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    assert f"chunk CRC is 0: not verifiable, and the data-section CRC is mismatch (--keep-unverified keeps it) " \
+    assert f"chunk CRC is 0: not verifiable, and the data-section CRC does not match (--keep-unverified keeps it) " \
            f"at byte offset {offset}" in out.stderr
     lost = chunk_messages(data, offset)
     kept = messages(tmp_path / "fixed.mcap")
@@ -129,8 +129,12 @@ def test_corrupt_metadata_of_a_killed_recording_is_dropped_at_its_offset(small, 
     assert set(messages(tmp_path / "fixed.mcap")) <= set(original)
 
 
-def test_a_damaged_length_field_resynchronises_on_the_next_chunk(small, tmp_path):
+@pytest.mark.parametrize("compression", ["none", "zstd"])  # zstd: what simulate and the recorder write
+def test_a_damaged_length_field_resynchronises_on_the_next_chunk(small, tmp_path, compression):
     path, original = small
+    if compression != "none":
+        path = tmp_path / f"small_{compression}.mcap"
+        assert recover(small[0], path, compression=compression, chunk_size=8192).complete
     data = path.read_bytes()
     cs = chunks(path)
     killed = bytearray(data[:cs[12][0]])  # killed after 12 chunks
@@ -187,3 +191,46 @@ def test_fuzz_truncations_and_corruptions(small, tmp_path):
         assert kept_meta in (None, meta) or report.unverified, case  # an altered record is named unverified
     print(outcomes)
     assert outcomes["refused"] > 25 and outcomes["recovered"] > 25
+
+
+def _data_end(data: bytes) -> int:
+    """The DataEnd record's offset: just before the summary section the footer points to."""
+    summary_start = struct.unpack_from("<Q", data, len(data) - 8 - 29 + 9)[0]
+    at = summary_start - 13
+    assert data[at] == 0x0F and struct.unpack_from("<Q", data, at + 1)[0] == 4
+    return at
+
+
+def test_a_log_without_crcs_is_read_with_a_note_and_its_damaged_config_is_one_line(small, tmp_path):
+    """A log whose data section carries no CRC (as rosbag2 writes them): resimulate and replay say what is not
+    verifiable; a control character in its configuration record, which no CRC then catches, is a one-line error."""
+    path, _ = small
+    data = bytearray(path.read_bytes())
+    struct.pack_into("<I", data, _data_end(data) + 9, 0)  # no data-section CRC
+    (tmp_path / "nocrc.mcap").write_bytes(bytes(data))
+    out = drill_twin("resimulate", "nocrc.mcap", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    notes = [x for x in out.stderr.splitlines() if "carries no CRC" in x]
+    assert len(notes) == 1 and "the records outside the chunks (metadata, channels) cannot be detected" in notes[0]
+    i = data.index(b"command_timeout_")
+    data[i:i + 16] = b"c\xc2\xb98|\x07d_timeout_"  # the same length: every framing stays valid
+    (tmp_path / "bad.mcap").write_bytes(bytes(data))
+    out = drill_twin("resimulate", "bad.mcap", cwd=tmp_path)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    errors = [x for x in out.stderr.splitlines() if "error" in x]
+    assert len(errors) == 1 and "bad.mcap (recorded configuration)" in errors[0] and "valid YAML" in errors[0]
+
+
+def test_a_damaged_chunk_without_its_own_crc_is_named_as_one(small, tmp_path):
+    """Damage inside a chunk whose CRC field is 0 is caught by the data-section CRC; the refusal says that it may
+    be inside such a chunk, not only outside the chunks."""
+    path, _ = small
+    data = bytearray(path.read_bytes())
+    offset, _ = chunks(path)[3]
+    struct.pack_into("<I", data, offset + 9 + 24, 0)  # chunk 3's uncompressed_crc field
+    data[offset + 200] ^= 0x01
+    (tmp_path / "z.mcap").write_bytes(bytes(data))
+    out = drill_twin("resimulate", "z.mcap", cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    assert "data section CRC mismatch (a record outside the chunks, or one of the 1 chunks without a CRC of their " \
+           "own, is damaged)" in out.stderr

@@ -27,10 +27,11 @@ def run(args) -> int:
     from ..mcap_io import open_log
 
     with open_log(args.file) as log:
-        log.check_intact()  # every CRC, before a single message is trusted: a damaged chunk names its offset
+        unverified = log.check_intact().unverified_note()  # every CRC, before a single message is trusted
         note = log.recovery_note()
-    if note:
-        print(f"drill-twin resimulate: note: {args.file}: {note}", file=sys.stderr)
+    for text in (note, unverified):
+        if text:
+            print(f"drill-twin resimulate: note: {args.file}: {text}", file=sys.stderr)
     dev = _resimulate(args.file)
     for line in dev.warnings:
         print(f"drill-twin resimulate: warning: {line}", file=sys.stderr)

@@ -48,6 +48,7 @@ class IntegrityReport:
         chunks: chunks checked; bad_chunks: those whose CRC or decoding failed (offset and reason).
         data_crc, summary_crc: "ok", "absent" (0 in the file) or "mismatch".
         problems: every problem, in file order (bad chunks, a broken record, CRC mismatches).
+        unverified_chunks: the offsets of the chunks whose CRC field is 0 (rosbag2 writes 0 by default).
     """
 
     path: str
@@ -56,10 +57,24 @@ class IntegrityReport:
     data_crc: str = "absent"
     summary_crc: str = "absent"
     problems: list[Problem] = field(default_factory=list)
+    unverified_chunks: list[int] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
         return not self.problems
+
+    def unverified_note(self) -> str:
+        """One line naming what no CRC covers, or "" when the data-section CRC covers it all. Without one, the
+        chunks whose own CRC is 0 and the records outside the chunks (the metadata with the configuration,
+        schemas, channels) are read unchecked: a damage there cannot be detected."""
+        if self.data_crc == "ok":
+            return ""
+        parts = ["the data section carries no CRC"]
+        if self.unverified_chunks:
+            parts.append(f"{len(self.unverified_chunks)} of {self.chunks} chunks carry none either")
+        return (", ".join(parts) + " (rosbag2 writes none by default): damage to "
+                + ("those chunks or " if self.unverified_chunks else "")
+                + "the records outside the chunks (metadata, channels) cannot be detected")
 
     def error(self) -> CorruptMcapError:
         """The first problem as an exception (one line: file, offset, what)."""
@@ -163,8 +178,10 @@ def _scan_data(f: IO[bytes], report: IntegrityReport, end: int) -> None:
                 if expected:
                     report.data_crc = "ok" if expected == crc else "mismatch"
                     if expected != crc and not report.bad_chunks:  # else it only repeats the bad chunk
-                        report.problems.append(Problem(offset, "data section CRC mismatch (a record outside "
-                                                               "the chunks is damaged)"))
+                        where = (f"a record outside the chunks, or one of the {len(report.unverified_chunks)} "
+                                 "chunks without a CRC of their own, is damaged" if report.unverified_chunks
+                                 else "a record outside the chunks is damaged")
+                        report.problems.append(Problem(offset, f"data section CRC mismatch ({where})"))
             return
         if offset + 9 + length > end:
             report.problems.append(Problem(offset, f"a record (opcode {opcode:#04x}) whose length {length} runs "
@@ -175,7 +192,10 @@ def _scan_data(f: IO[bytes], report: IntegrityReport, end: int) -> None:
         if opcode == _OP_CHUNK:
             report.chunks += 1
             try:
-                reason = check_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))))
+                chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
+                if chunk.uncompressed_crc == 0:
+                    report.unverified_chunks.append(offset)
+                reason = check_chunk(chunk)
             except Exception as exc:  # noqa: BLE001
                 reason = f"chunk header cannot be decoded ({type(exc).__name__}: {exc})"
             if reason:

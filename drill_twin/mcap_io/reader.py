@@ -147,11 +147,13 @@ class McapLog:
         """Check every CRC of the file (chunks, data section, summary); see :func:`.integrity.verify`."""
         return verify(self.path)
 
-    def check_intact(self) -> None:
-        """Raise :class:`CorruptMcapError` (naming the byte offset) unless :meth:`verify` finds nothing."""
+    def check_intact(self) -> IntegrityReport:
+        """Raise :class:`CorruptMcapError` (naming the byte offset) unless :meth:`verify` finds nothing; the
+        report otherwise (its ``unverified_note()`` says what no CRC covers)."""
         report = self.verify()
         if not report.ok:
             raise report.error()
+        return report
 
     def metadata(self) -> list[tuple[str, dict[str, str]]]:
         """All metadata records, in file order, as (name, key/value pairs)."""

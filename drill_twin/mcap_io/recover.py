@@ -208,7 +208,9 @@ def _judge(s: Survey, keep_unverified: bool) -> _Plan:
             if item.crc == "ok" or (item.crc == "zero" and s.data_crc == "ok"):
                 plan.keep.append(item)
             elif item.crc == "zero":
-                why = f"chunk CRC is 0: not verifiable, and the data-section CRC is {s.data_crc}"
+                data = {"absent": "there is no data-section CRC", "mismatch": "the data-section CRC does not match"
+                        }.get(s.data_crc, f"the data-section CRC is {s.data_crc}")
+                why = f"chunk CRC is 0: not verifiable, and {data}"
                 if keep_unverified:
                     plan.keep.append(item)
                     plan.unverified.append(Problem(item.offset, why + " (kept: --keep-unverified)"))

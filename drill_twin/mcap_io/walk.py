@@ -116,7 +116,7 @@ def _plausible_chunk(data: mmap.mmap, p: int) -> bool:
     if p + 9 + length > size:
         return False
     start, end, _usize, _crc, clen = struct.unpack_from("<QQQII", data, p + 9)
-    if start > end or clen > 16 or data[p + 45:p + 45 + clen] not in _COMPRESSIONS:
+    if start > end or clen > 16 or data[p + 41:p + 41 + clen] not in _COMPRESSIONS:
         return False
     return _chunk_verdict(data[p + 9:p + 9 + length]) == "ok"
 

@@ -120,13 +120,15 @@ class Player:
         self._logger = node.get_logger()
         self._log: McapLog = open_log(settings.file)
         try:
-            self._log.check_intact()  # every CRC before anything is published: a damaged chunk names its offset
+            unverified = self._log.check_intact().unverified_note()  # every CRC before anything is published
         except McapFileError:
             self._log.close()
             raise
         note = self._log.recovery_note()
         if note:
             self._logger.warn(f"{settings.file}: {note}")
+        if unverified:
+            self._logger.warn(f"{settings.file}: {unverified}")
         wanted = {t.strip() for t in settings.topics if t.strip()}
         self.skipped_types: dict[str, str] = {}
         self.published: dict[str, int] = {}

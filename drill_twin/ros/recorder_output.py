@@ -94,6 +94,9 @@ class SplitOutput:
         if self.error:
             return False
         path = self.path_of(len(self.files))
+        blocking = next((d for d in (path.parent, *path.parent.parents) if d.exists() or d.is_symlink()), None)
+        if blocking is not None and not blocking.is_dir():  # mkdir would say only "File exists"
+            return self._fail(f"cannot create {path}: {blocking} exists and is not a directory")
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             # Created exclusively (O_EXCL | O_NOFOLLOW): an existing file or any symbolic link is refused by the

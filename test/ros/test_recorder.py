@@ -344,6 +344,20 @@ def test_permission_error_is_logged_and_the_node_stays_up(ros, tmp_path, capfd):
     assert "[ERROR]" in err and f"cannot create {target}" in err
 
 
+def test_an_output_under_a_regular_file_names_the_file_that_is_in_the_way(ros, tmp_path, capfd):
+    (tmp_path / "notadir").write_text("a file")
+    target = tmp_path / "notadir" / "x.mcap"
+    rec = ros.add(RecorderNode(context=ros.context, namespace="/notadir",
+                               parameter_overrides=params(output=str(target))))
+    try:
+        assert rec.recorder.output.error == f"cannot create {target}: {tmp_path / 'notadir'} exists and is not a " \
+                                            "directory"
+    finally:
+        rec.finish()
+        ros.remove(rec)
+    assert (tmp_path / "notadir").read_text() == "a file"
+
+
 _namespaces = itertools.count()
 
 
