@@ -256,6 +256,7 @@ class Player:
             next_clock += clock_period
         if not self._publishers:
             return
+        last_ns = None
         for m in self._log.messages(self.topics, start_ns=base):
             if not self._first_ns <= m.log_time_ns <= self._last_ns:
                 self._count_out_of_range(m)
@@ -264,6 +265,9 @@ class Player:
             while True:
                 now = time.monotonic()
                 if now >= due:
+                    if self._clock_pub is not None and now >= next_clock:  # late (a loaded machine): the clock
+                        self._publish_clock(m.log_time_ns)  # still steps, to this message's time, before it
+                        next_clock = now + clock_period
                     break
                 if self._clock_pub is not None and now >= next_clock:
                     self._publish_clock(base + round((now - t0) * rate * 1e9))
@@ -275,8 +279,11 @@ class Player:
             self.max_late_s = max(self.max_late_s, now - due)
             self._publishers[m.topic].publish(m.cdr)
             self.published[m.topic] += 1
+            last_ns = m.log_time_ns
             if self._stop.is_set():
                 return
+        if self._clock_pub is not None and last_ns is not None:  # the end of the log, whatever the scheduler did
+            self._publish_clock(last_ns)
 
     def _count_out_of_range(self, m) -> None:
         """A message stamped outside the statistics' [first, last] log time is damaged: never published."""

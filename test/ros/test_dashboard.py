@@ -29,7 +29,7 @@ from drill_twin.ros.sim_node import SimNode  # noqa: E402
 
 from dashboard_helpers import ws_collect, ws_url  # noqa: E402
 from recorder_helpers import PYTHON, REPO, subprocess_env  # noqa: E402
-from ros_helpers import Collector, RosHarness, latched_qos, twin_config, wait_until  # noqa: E402
+from ros_helpers import Collector, RosHarness, latched_qos, tap_publisher, twin_config, wait_until  # noqa: E402
 
 RPM = 30.0 / math.pi
 GOLDEN = REPO / "test" / "data" / "golden_default.mcap"
@@ -205,6 +205,11 @@ def rig7(ros):
                                  parameter_overrides=[Parameter("port", value=0)]))
     root = ros.add(DashboardNode(context=ros.context, parameter_overrides=[Parameter("port", value=0)]))
     drive = Collector(ros.probe, JointState, "/rig7/drive/joint_states", 1000)
+    # what the twin sent, at publish time: the probe's queue drops samples on a loaded machine (it did, in a
+    # clean-clone run with both cores busy) while the dashboard's subscription still receives them
+    sent = tap_publisher(twin, "drive/joint_states", lambda m: (round(m.velocity[0] * RPM, 3),
+                                                                round(m.velocity[1] * RPM, 3)))
+    twin.sent_speeds = sent
     yield twin, dash, root, drive
     ros.destroy_subscription(drive.sub)
     for n in (root, dash, twin):
@@ -222,7 +227,7 @@ def test_namespaced_twin_reaches_its_dashboard_only(ros, rig7):
     msgs = frames_of(ws_collect(dash.server.url, 1.0))
     assert msgs[0]["type"] == "history" and len(msgs) >= 15  # 20 frames/s
     rows = [r for f in msgs[1:] for r in zip(*f["rows"])]  # (the history began before the probe subscribed)
-    sent = {(round(m.velocity[0] * RPM, 3), round(m.velocity[1] * RPM, 3)) for m in drive.msgs()}
+    sent = set(twin.sent_speeds)
     assert len(rows) > 70 and all((r[1], r[2]) in sent for r in rows)
     last = msgs[-1]
     assert last["geometry"]["well"] == twin.engine.config.well.name and not last["stale"]

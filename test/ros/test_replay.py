@@ -153,14 +153,16 @@ def check_timing(log_path, rate, ros, tmp_path):
           f"sent {statistics.median(sent):.1%}/{max(sent):.1%}, received {statistics.median(received):.1%}/"
           f"{max(received):.1%}; {proc.stdout.strip()}")
     # The player sends at absolute deadlines (log offset / rate from the first message): a message delayed by the
-    # scheduler of a loaded machine does not delay the next one. So the spacing is checked by its median, and every
-    # send against its deadline: a bound in ms, not per interval (4 ms late on a 14-ms interval is 26 %).
+    # scheduler of a loaded machine does not delay the next one. So every send is checked against its deadline, in
+    # ms, not per interval (4 ms late on a 14-ms interval is 26 %: the interval errors printed above have a median of
+    # 0.1 % on a quiet machine, 15 % in a clean-clone run with the cores oversubscribed three times, where the
+    # worst send was still 19.5 ms late), the typical send by its median and the worst by a bound.
     # (the received spacing adds this process's own scheduling, which is not the player's: printed above, and its
     # rate checked below; its median was 7 % with a busy loop per core)
-    assert statistics.median(sent) < 0.05
     t_log0, t_src0 = original[0].log_time_ns, got[0][3]
     late = [abs((src - t_src0) - (m.log_time_ns - t_log0) / rate) / 1e9 for m, (*_, src) in zip(original, got)]
     worst = max(range(len(late)), key=late.__getitem__)
+    assert statistics.median(late) < 0.010, f"the median send is {statistics.median(late) * 1e3:.1f} ms off"
     assert late[worst] < 0.025, f"message {worst} sent {late[worst] * 1e3:.1f} ms off its deadline"
     # Received here at the same rate: each reception's offset from its deadline, compared between the first and the
     # last quarter by their medians. Not the first-to-last span: one delivery delayed by this process's scheduling
