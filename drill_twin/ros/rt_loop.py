@@ -37,6 +37,8 @@ from ..core.simulator import Simulator, Snapshot
 
 log = logging.getLogger(__name__)
 
+#: At most one saturation WARN (with its INFO at the end) per this interval of wall time [s].
+SATURATION_REPORT_S = 60.0
 #: Ticks whose per-slot cost decides saturation (their median; docs/ROS.md).
 COST_WINDOW = 32
 SWITCH_INTERVAL_S = 1e-3  # GIL switch interval while a loop runs [s] (CPython's default is 5 ms)
@@ -174,6 +176,9 @@ class RealTimeLoop:
         self.max_catchup_s = float(max_catchup_s)
         self.max_tick_s, self.yield_s = float(max_tick_s), float(yield_s)
         self.saturated = False  # the loop runs as fast as it can and still falls behind real_time_factor
+        self._reported_on_at = -math.inf  # when the last saturation WARN was logged (loop clock)
+        self._on_reported = False  # whether the current saturation was reported (its end is then, too)
+        self._unreported_flips = 0
         self._slot_cost_s = 0.0  # measured wall time of one slot (moving average): how many slots a tick may merge
         self._recent_costs: collections.deque[float] = collections.deque(maxlen=COST_WINDOW)  # per-slot, recent ticks
         self._on_saturated = on_saturated or (lambda on, text: (log.warning if on else log.info)(text))
@@ -262,6 +267,17 @@ class RealTimeLoop:
         if on == self.saturated:
             return
         self.saturated = on
+        # One WARN (and its INFO) per SATURATION_REPORT_S: a loop at the edge of what the machine sustains flips
+        # in and out (14 WARN lines in a minute at a 1-kHz output rate under load); the flips are counted.
+        now = self._clock()
+        if on and now - self._reported_on_at < SATURATION_REPORT_S:
+            self._unreported_flips += 1
+            return
+        if not on and not self._on_reported:
+            return
+        self._on_reported = on
+        if on:
+            self._reported_on_at = now
         rtf = self.real_time_factor
         try:
             self._report_saturation(on, rtf)
@@ -271,9 +287,13 @@ class RealTimeLoop:
     def _report_saturation(self, on: bool, rtf: float) -> None:
         cost = self._sustained_cost_s()
         able = self._slot_s() / cost if cost > 0.0 else 0.0
+        more = (f" (saturated {self._unreported_flips} more times since the last line)"
+                if on and self._unreported_flips else "")
+        if on:
+            self._unreported_flips = 0
         self._on_saturated(on, f"real_time_factor {rtf:g} is beyond what this machine sustains (about {able:.3g}): "
-                               "running as fast as possible; the achieved factor is on /diagnostics (rtf)" if on else
-                           f"real_time_factor {rtf:g} is sustained again")
+                               f"running as fast as possible; the achieved factor is on /diagnostics (rtf){more}"
+                           if on else f"real_time_factor {rtf:g} is sustained again")
 
     def _run(self) -> None:
         st = self.stats

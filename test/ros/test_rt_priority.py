@@ -49,3 +49,24 @@ def test_priority_zero_never_touches_the_scheduler():
         assert set(seen) == {os.SCHED_OTHER} and not loop.realtime
     finally:
         loop.stop()
+
+
+def test_a_loop_flipping_in_and_out_of_saturation_warns_once_a_minute():
+    """Saturation reports are throttled: one WARN (and its INFO) per SATURATION_REPORT_S, the flips counted in the
+    next WARN (a loop at the edge of what the machine sustains flipped 14 times in a minute)."""
+    from drill_twin.ros.rt_loop import SATURATION_REPORT_S
+
+    now = [1000.0]
+    lines: list[tuple[bool, str]] = []
+    loop = RealTimeLoop(lambda slots: 0.01, lambda: 0.01, 1000.0, clock=lambda: now[0],
+                        on_saturated=lambda on, text: lines.append((on, text)))
+    for _ in range(14):  # 14 flips within 14 s
+        loop._set_saturated(True)
+        loop._set_saturated(False)
+        now[0] += 1.0
+    assert [on for on, _ in lines] == [True, False]  # the first episode only
+    now[0] += SATURATION_REPORT_S
+    loop._set_saturated(True)
+    assert lines[-1][0] is True and "(saturated 13 more times since the last line)" in lines[-1][1]
+    loop._set_saturated(False)
+    assert lines[-1] == (False, "real_time_factor 1000 is sustained again")
