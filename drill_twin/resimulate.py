@@ -46,9 +46,10 @@ LIVE_TOLERANCE = 1e-9
 #: Compared quantities: (name, unit)
 QUANTITIES = (("x_m", "m"), ("y_m", "m"), ("bit_speed_rad_s", "rad/s"), ("top_drive_angle_rad", "rad"),
               ("surface_torque_n_m", "N*m"), ("bit_torque_n_m", "N*m"),
-              ("string_speed_rad_s", "rad/s"))  # the largest over the pipe elements, where string/joint_states is
+              ("string_speed_rad_s", "rad/s"),  # the largest over the pipe elements, where string/joint_states is
+              ("hook_load_n", "N"))  # the axial string's (drive/joint_states' hook joint), 0 without it
 COMMAND_FIELDS = {"cmd/rotary_speed": "rotary_speed_rad_s", "cmd/wob": "wob_n",
-                  "cmd/top_drive_torque": "top_drive_torque_n_m"}
+                  "cmd/top_drive_torque": "top_drive_torque_n_m", "cmd/block_velocity": "block_velocity_m_s"}
 SETPOINTS = "drive/setpoints"
 INPUT_KEYS = ("rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m", "block_velocity_m_s")  # target_* keys, U_* order
 
@@ -200,6 +201,8 @@ def _compare(dev: Deviation, sim: Simulator, entry: dict) -> None:
              ("bit_torque_n_m", snap["bit_torque_n_m"], js.effort[1]))
     for q, ours, rec in pairs:
         dev.add(q, ours, rec)
+    if len(js.effort) > 2 and len(snap.drilling):  # the hook joint: the axial string's surface measurement
+        dev.add("hook_load_n", snap["hook_load_n"], js.effort[2])
     prof = entry.get("string/joint_states")
     if prof is not None:
         if len(prof.velocity) == snap.n_elements:

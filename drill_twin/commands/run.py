@@ -96,8 +96,13 @@ def status_line(twin) -> str:
     sev = metric(m, "stick_slip_severity")
     sev_text = f"{sev:4.2f}" if isinstance(sev, float) and math.isfinite(sev) else " n/a"
     state = "FAULT" if f.fault else ("paused" if twin.engine.paused else str(metric(m, "regime")))
-    return (f"t {f.t_s:9.1f} s | top drive {_rpm(s['w_td_rad_s']):6.1f} rpm | bit {_rpm(s['w_rad_s']):6.1f} rpm"
+    line = (f"t {f.t_s:9.1f} s | top drive {_rpm(s['w_td_rad_s']):6.1f} rpm | bit {_rpm(s['w_rad_s']):6.1f} rpm"
             f" | {state:<19} | severity {sev_text} | RTF {twin.loop_window.get('rtf', 0.0):4.2f}")
+    if len(s.drilling):  # the axial string: what the driller's display shows beside the rotation
+        line += (f" | hook {s['hook_load_n'] / 1e3:7.1f} kN | WOB {s['bit_wob_n'] / 1e3:5.1f} kN"
+                 f" | ROP {s['rop_m_s'] * 3600.0:5.1f} m/h | bit {s['bit_depth_m']:8.2f} m"
+                 f" | hole {s['hole_depth_m']:8.2f} m")
+    return line
 
 
 def run(args) -> int:

@@ -179,5 +179,34 @@ def static_state(cfg: Config, ax: AxialElements, wob_n: float, phi_rad: float, o
     return out
 
 
-__all__ = ["AxialElements", "axial_elements", "axial_on", "bit_radius_m",
+#: What the rig's depth and hook measurements read from the axial block (Snapshot.drilling, MODEL.md 9.6), SI:
+#: bit depth and hole depth (the deepest the bit has cut) as measured depths [m], the block's position [m, positive
+#: = lowered from the start] and velocity [m/s], the bit's axial speed [m/s, positive = downhole], the rate of
+#: penetration [m/s] over hoist.rop_window_s, and on_bottom (1 while the bit touches the rock, else 0).
+DRILLING_NAMES = ("bit_depth_m", "hole_depth_m", "block_position_m", "block_velocity_m_s", "bit_axial_speed_m_s",
+                  "rop_m_s", "on_bottom")
+
+
+def drilling_values(axial: np.ndarray, n: int, bottom0_md_m: float, bottom0_z_m: float, rop_m_s: float,
+                    wob_n: float) -> np.ndarray:
+    """DRILLING_NAMES from an axial block ``axial`` (Snapshot.axial) of ``n`` elements. The hole bottom at the
+    start (axial coordinate ``bottom0_z_m``) is at measured depth ``bottom0_md_m`` (pipe.length_m: the string's
+    length is the bit depth on bottom); depths move with the axial coordinates from there."""
+    b = 2 * n
+    zb = axial[b + AX.AS_ZB]
+    deep = max(axial[b + AX.AS_DEEP], zb)  # the sweep records the cut after the step: the bit may be a hair deeper
+    return np.array([bottom0_md_m + zb - bottom0_z_m, bottom0_md_m + deep - bottom0_z_m, axial[b + AX.AS_ZBLK],
+                     axial[b + AX.AS_VBLK], axial[b + AX.AS_VB], rop_m_s, 1.0 if wob_n > 0.0 else 0.0])
+
+
+def element_tensions_n(axial: np.ndarray, ax: AxialElements) -> np.ndarray:
+    """(N,) the tension [N] of the spring above each element (positive = tension; element 0's is the hook's line
+    in series with its top half): k_i (u_i - u_{i-1}), u_{-1} = the block's position."""
+    n = ax.mass_kg.shape[0]
+    u = axial[:n]
+    above = np.concatenate(([axial[2 * n + AX.AS_ZBLK]], u[:-1]))
+    return ax.stiffness_n_m[:n] * (u - above)
+
+
+__all__ = ["AxialElements", "DRILLING_NAMES", "drilling_values", "element_tensions_n", "axial_elements", "axial_on", "bit_radius_m",
            "line_stiffness_n_m", "pack_axial", "rgd_constants", "static_state", "steady_cut"]

@@ -223,6 +223,8 @@ class HoistParams:
     autodriller_kp_m_s_n: float = setting(1e-6, "m/(s*N)", 0.0, 1e-2, "autodriller WOB loop: block speed per N "
                                           "of WOB error (time constant 1/(kp k_string): 7 s on 5000 m of 5-in "
                                           "pipe)")
+    rop_window_s: float = setting(10.0, "s", 0.1, 3600.0, "rate of penetration = the hole drilled over this "
+                                  "window / the window (a rig's ROP display averages likewise)")
     autodriller_ki_m_s2_n: float = setting(5e-8, "m/(s^2*N)", 0.0, 1e-2, "autodriller integral gain (the ROP "
                                            "it settles at; zero at ki/kp = 0.05 1/s)")
 

@@ -50,7 +50,8 @@ class Snapshot:
     (distributed string, top first; N = 0 for the lumped model). ``element_friction_n_m`` (N,) is each element's
     friction torque [N m] at this state. ``axial`` is the axial string's block (axial.py: the elements' axial
     displacements [m] and speeds [m/s], then axial.AX_SCALAR_STATE_NAMES, then the cut rock surface); empty with
-    ``hoist.mode = wob``.
+    ``hoist.mode = wob``, as are ``drilling`` (axial_string.DRILLING_NAMES: depths, block, ROP) and
+    ``element_tension_n`` (the tension above each element [N]).
     """
 
     t_s: float
@@ -63,6 +64,8 @@ class Snapshot:
     element_friction_n_m: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # (N,)
     control: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # drive_control.STATE_NAMES
     axial: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # the axial block (axial.py)
+    drilling: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # axial_string.DRILLING_NAMES
+    element_tension_n: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # (N,) axial string
 
     def __post_init__(self) -> None:
         if self.targets is None:
@@ -85,6 +88,8 @@ class Snapshot:
             return float(self.state[R.STATE_NAMES.index(name)])
         if name in R.OUTPUT_NAMES:
             return float(self.outputs[R.OUTPUT_NAMES.index(name)])
+        if name in AXS.DRILLING_NAMES and self.drilling.shape[0]:
+            return float(self.drilling[AXS.DRILLING_NAMES.index(name)])
         raise KeyError(name)
 
 
@@ -97,6 +102,8 @@ def static_lateral_position(eq: Equivalent, wob_n: float, kp: float) -> float:
     return -(w + kp * eq.delta) / (kr + kp)
 
 
+#: The hole depth is sampled for the rate of penetration at this period of simulated time [s] (MODEL.md 9.6).
+ROP_SAMPLE_S = 0.1
 #: The off_bottom start updates its setpoints at this period [s] (a rig controller's cycle), between RK4 calls.
 PROCEDURE_TICK_S = 0.01
 
@@ -251,6 +258,9 @@ class Simulator:
         if block_velocity_m_s is not None:
             vmax = self._cfg.hoist.max_block_speed_m_s
             _check_cmd("block_velocity_m_s", block_velocity_m_s, -vmax, vmax, "m/s")
+            if block_velocity_m_s != 0.0 and self._cfg.hoist.mode != "block_velocity":  # accepted but ignored
+                raise ParameterError("block_velocity_m_s", block_velocity_m_s,  # would mislead a rig client
+                                     f"0 unless hoist.mode = block_velocity (it is {self._cfg.hoist.mode})")
             new[R.U_BLOCKV] = block_velocity_m_s
         if self._in_procedure():  # the start reaches the target later: check its loads now, so step() never raises
             if new[R.U_WOB] != self._target[R.U_WOB]:
@@ -330,6 +340,7 @@ class Simulator:
         DC.reset_state(self._c, active=not self._procedure)  # the controller acts from drilling on
         self._refresh_outputs()
         self._c[DC.C_TMEAS] = self._o[R.O_TSURF]  # the controller's first measurement
+        self._start_drilling_record()
 
     def _refresh_outputs(self) -> None:
         outputs_at(self._s, self._cmd, self._p, self._c, self._cfg.sim.dt_s, self._o)
@@ -351,6 +362,8 @@ class Simulator:
         while done < n:
             k = n - done
             starting = self._in_procedure()
+            if self._ax is not None:  # the hole depth is sampled for the ROP at fixed marks, between kernel calls
+                k = min(k, self._rop_every - self._steps % self._rop_every)
             if starting:  # the start's setpoints change at tick boundaries, between kernel calls
                 tick = procedure_tick_steps(self._cfg.sim)
                 k = min(k, tick - self._steps % tick)
@@ -362,6 +375,8 @@ class Simulator:
                 DC.set_active(self._c, True)  # and the stick-slip controller is switched on
             status, k_done = self._advance(k, monitor=not starting)
             done += k_done
+            if self._ax is not None and status == STATUS_OK and self._steps % self._rop_every == 0:
+                self._note_hole_depth()
             if status != STATUS_OK:
                 self._fault = (f"non-finite state at t = {self.t_s:.6f} s; state held at the last finite value, "
                                "call reset()")
@@ -375,6 +390,37 @@ class Simulator:
                                vstate, vblocks, pv, monitor)
         self._steps += int(done)
         return status, int(done)
+
+    # -- drilling progress (axial string) --------------------------------------------------------------------------
+    def _deep_z(self) -> float:
+        """The hole bottom's axial coordinate: the deepest cut, or the bit if it is deeper (axial_string)."""
+        b = self._n_torsional + 2 * self._ax.mass_kg.shape[0]
+        return float(max(self._s[b + AX.AS_DEEP], self._s[b + AX.AS_ZB]))
+
+    def _start_drilling_record(self) -> None:
+        """At a (re)start: the hole bottom's axial coordinate that is at MD pipe.length_m, and the ROP history."""
+        self._bottom0_z = self._deep_z() if self._ax is not None else 0.0
+        self._depth_hist = [(self.t_s, self._bottom0_z)]
+        self._rop_every = max(1, int(round(ROP_SAMPLE_S / self._cfg.sim.dt_s)))
+
+    def _note_hole_depth(self) -> None:
+        """Append (t, hole bottom) at a sampling mark (every ROP_SAMPLE_S of simulated time, whatever the calls to
+        step(): the node and simulate see the same samples); keep one sample at or before t - hoist.rop_window_s."""
+        hist, t0 = self._depth_hist, self.t_s - self._cfg.hoist.rop_window_s
+        hist.append((self.t_s, self._deep_z()))
+        while len(hist) > 2 and hist[1][0] <= t0:
+            del hist[0]
+
+    def _rop_m_s(self) -> float:
+        """The hole drilled over the last hoist.rop_window_s (linear between the samples around its start) / the
+        window; since the start while the window is longer than the run."""
+        hist, t = self._depth_hist, self.t_s
+        t0 = max(t - self._cfg.hoist.rop_window_s, hist[0][0])
+        if t <= t0:
+            return 0.0
+        (ta, za), (tb, zb) = hist[0], hist[1] if len(hist) > 1 else hist[0]
+        z0 = za if tb <= ta else za + (zb - za) * min(max((t0 - ta) / (tb - ta), 0.0), 1.0)
+        return (self._deep_z() - z0) / (t - t0)
 
     def record(self, n_samples: int, every: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Step ``n_samples * every`` times, sampling after every ``every`` steps.
@@ -408,9 +454,14 @@ class Simulator:
         if friction.shape[0]:
             D.element_friction(self._s, self._p, friction)
         nt = self._n_torsional
+        axial, drilling, tension = self._s[nt:].copy(), np.zeros(0), np.zeros(0)
+        if self._ax is not None:
+            drilling = AXS.drilling_values(axial, self._ax.mass_kg.shape[0], self._cfg.pipe.length_m,
+                                           self._bottom0_z, self._rop_m_s(), float(self._o[R.O_WOB]))
+            tension = AXS.element_tensions_n(axial, self._ax)
         return Snapshot(self.t_s, self._s[:nt].copy(), self._o.copy(), self._cmd.copy(), float(self._p[R.P_TZ]),
                         self._fault, self._target.copy(), friction, self._c[DC.N_CTL_PARAM:].copy(),
-                        self._s[nt:].copy())
+                        axial, drilling, tension)
 
     @property
     def _n_torsional(self) -> int:
@@ -443,6 +494,8 @@ class Simulator:
         self._s = state.copy()
         self._fault = ""
         self._refresh_outputs()
+        if self._ax is not None:  # the depth reference stays (depths run on); the ROP window starts afresh
+            self._depth_hist = [(self.t_s, self._deep_z())]
 
 
 _TORQUE_SPEC = spec_of(next(f for f in dataclasses.fields(DriveParams) if f.name == "torque_n_m"))

@@ -23,11 +23,13 @@ from std_msgs.msg import Float64, String
 
 import numpy as np
 
+from ..core import axial_string as AXS
 from ..core import drive_control as DC
 from ..core import rotor as R
 
 FRAME_ID = "borehole"
 JOINT_NAMES = ("top_drive", "bit")
+HOOK_JOINT = "hook"  # drive/joint_states' third joint with the axial string (prismatic: the block and hook load)
 VIBRATION_STATUS_NAME = "drill_twin: vibration"
 
 #: The state topics, published together at ``sim.output_rate_hz`` (relative names: they follow the namespace).
@@ -46,16 +48,31 @@ STRING_TOPIC: tuple[str, type] = ("string/joint_states", JointState)
 #: sample, latched (transient-local): what a log needs to be re-simulated from any recording start
 #: (:func:`setpoints_message`, :data:`SETPOINT_KEYS`; docs/ROS.md).
 SETPOINTS_TOPIC: tuple[str, type] = ("drive/setpoints", DiagnosticArray)
+#: The axial string only (hoist.mode autodriller | block_velocity), with every state sample: what the rig's depth,
+#: hook-load and WOB sensors read, and the bit-rock interaction (:func:`drilling_state`).
+DRILLING_TOPIC: tuple[str, type] = ("drilling/state", DiagnosticArray)
+#: The axial string only, at ``string.output_rate_hz`` with string/joint_states (same stamps): one joint per pipe
+#: element, position = axial displacement [m], velocity = axial speed [m/s], effort = tension above it [N].
+AXIAL_TOPIC: tuple[str, type] = ("string/axial_states", JointState)
+DRILLING_STATUS_NAME = "drill_twin: drilling"
+#: drilling/state keys, SI (a rate of penetration also in m/h, as a driller reads it).
+DRILLING_KEYS: tuple[str, ...] = ("bit_depth_m", "hole_depth_m", "rop_m_s", "rop_m_h", "depth_of_cut_m",
+                                  "wob_n", "torque_on_bit_n_m", "hook_load_n", "block_position_m",
+                                  "block_velocity_m_s", "bit_axial_speed_m_s", "on_bottom")
 #: The resolved configuration as YAML, latched (transient-local), republished after each accepted change.
 CONFIG_TOPIC: tuple[str, type] = ("twin/config", String)
 #: The whole output contract: state topics + the string profile + the applied setpoints + configuration.
 TOPICS: tuple[tuple[str, type], ...] = STATE_TOPICS + (STRING_TOPIC, SETPOINTS_TOPIC, CONFIG_TOPIC)
-#: Setpoints in (std_msgs/Float64, SI): rotary speed [rad/s], WOB [N], top-drive torque [N m] (torque mode).
+#: Setpoints in (std_msgs/Float64, SI): rotary speed [rad/s], WOB [N], top-drive torque [N m] (torque mode), block
+#: velocity [m/s] (positive = lowering; hoist.mode = block_velocity), in the order of the core's inputs (rotor.U_*).
 COMMAND_TOPICS: tuple[tuple[str, type], ...] = (
     ("cmd/rotary_speed", Float64),
     ("cmd/wob", Float64),
     ("cmd/top_drive_torque", Float64),
+    ("cmd/block_velocity", Float64),
 )
+#: The Simulator.set_commands keyword of each command topic (order of COMMAND_TOPICS).
+COMMAND_KEYWORDS: tuple[str, ...] = ("rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m", "block_velocity_m_s")
 CLOCK_TOPIC: tuple[str, type] = ("/clock", Clock)
 
 #: vibration/state key -> the keys accepted from the vibration metrics dict (contract name first, then aliases).
@@ -171,6 +188,8 @@ def joint_states(snap: Any, stamp: Time, out: JointState | None = None) -> Joint
     """``drive/joint_states``: joints top_drive, bit. Position [rad], velocity [rad/s], effort [N m].
 
     Effort: the surface torque (drill-pipe torque at the top drive) and the bit-rock torque. Every array filled.
+    With the axial string a third, prismatic joint ``hook``: position = the block's travel [m] (positive = lowered,
+    from the start), velocity = the block velocity [m/s] (positive = lowering), effort = the hook load [N].
     """
     m = out if out is not None else JointState()
     _header(m, stamp)
@@ -179,7 +198,71 @@ def joint_states(snap: Any, stamp: Time, out: JointState | None = None) -> Joint
     m.position = [_f(s[R.S_TD]), _f(s[R.S_PHI])]
     m.velocity = [_f(s[R.S_WTD]), _f(s[R.S_W])]
     m.effort = [_f(o[R.O_TSURF]), _f(o[R.O_TBIT])]
+    d = getattr(snap, "drilling", ())
+    if len(d):
+        m.name.append(HOOK_JOINT)
+        m.position.append(_f(d[AXS.DRILLING_NAMES.index("block_position_m")]))
+        m.velocity.append(_f(d[AXS.DRILLING_NAMES.index("block_velocity_m_s")]))
+        m.effort.append(_f(o[R.O_HOOK]))
     return m
+
+
+def drilling_state(snap: Any, well_name: str, stamp: Time, out: DiagnosticArray | None = None) -> DiagnosticArray:
+    """``drilling/state`` (axial string): one status ``drill_twin: drilling`` (hardware_id = well name) with
+    :data:`DRILLING_KEYS`: bit and hole depth (MD [m]), the ROP over hoist.rop_window_s [m/s and m/h], the depth of
+    cut [m per revolution], WOB at the bit [N], torque on bit [N m], hook load [N], the block's travel [m] and
+    velocity [m/s] (positive = lowering), the bit's axial speed [m/s] and on_bottom. Level OK; message ``drilling``
+    on bottom, ``off bottom`` else."""
+    d = dict(zip(AXS.DRILLING_NAMES, snap.drilling))
+    o = snap.outputs
+    values = (d["bit_depth_m"], d["hole_depth_m"], d["rop_m_s"], d["rop_m_s"] * 3600.0, o[R.O_DOC], o[R.O_WOB],
+              o[R.O_TBIT], o[R.O_HOOK], d["block_position_m"], d["block_velocity_m_s"], d["bit_axial_speed_m_s"])
+    m = out if out is not None else DiagnosticArray()
+    _header(m, stamp)
+    if len(m.status) != 1:
+        m.status = [DiagnosticStatus(name=DRILLING_STATUS_NAME, values=[KeyValue(key=k) for k in DRILLING_KEYS])]
+    st = m.status[0]
+    on = bool(d["on_bottom"] > 0.5)
+    st.level, st.message, st.hardware_id = DiagnosticStatus.OK, "drilling" if on else "off bottom", well_name
+    for kv, v in zip(st.values, values):
+        kv.value = _text(_f(v))
+    st.values[-1].value = _text(on)
+    return m
+
+
+def axial_joint_states(snap: Any, stamp: Time, out: JointState | None = None) -> JointState:
+    """``string/axial_states``: one joint per pipe element (the names of string/joint_states), position = axial
+    displacement [m] (positive = downhole, from the start), velocity = axial speed [m/s], effort = the tension of
+    the spring above the element [N] (positive = tension)."""
+    m = out if out is not None else JointState()
+    _header(m, stamp)
+    n = snap.n_elements
+    if len(m.name) != n:
+        m.name = element_joint_names(n)
+    m.position = [_f(v) for v in snap.axial[:n]]
+    m.velocity = [_f(v) for v in snap.axial[n:2 * n]]
+    m.effort = [_f(v) for v in snap.element_tension_n]
+    return m
+
+
+def axial_messages(snap: Any, cfg: Any, well_name: str, stamp: Time, out: dict[str, Any] | None = None
+                   ) -> dict[str, Any]:
+    """The axial string's messages of this sample, keyed by topic: ``drilling/state`` with every sample and
+    ``string/axial_states`` when the string profile is due (:func:`string_due`); empty without the axial string.
+    ``out`` holds the messages to fill in place (the node's and the offline writer's, reused)."""
+    if not len(getattr(snap, "drilling", ())):
+        return {}
+    out = out if out is not None else {}
+    msgs = {DRILLING_TOPIC[0]: drilling_state(snap, well_name, stamp, out.get(DRILLING_TOPIC[0]))}
+    if string_due(snap.t_s, cfg.sim.output_rate_hz, cfg.string.output_rate_hz):
+        msgs[AXIAL_TOPIC[0]] = axial_joint_states(snap, stamp, out.get(AXIAL_TOPIC[0]))
+    out.update(msgs)
+    return msgs
+
+
+def axial_topics(cfg: Any) -> tuple[tuple[str, type], ...]:
+    """The axial string's topics of configuration ``cfg`` (none with hoist.mode = wob)."""
+    return (DRILLING_TOPIC, AXIAL_TOPIC) if AXS.axial_on(cfg) else ()
 
 
 def element_joint_names(n: int) -> list[str]:
@@ -374,7 +457,9 @@ def diagnostics_message(statuses: list[DiagnosticStatus], stamp: Time) -> Diagno
     return m
 
 
-__all__ = ["CLOCK_TOPIC", "COMMAND_TOPICS", "CONFIG_TOPIC", "FRAME_ID", "JOINT_NAMES", "NOT_AVAILABLE",
+__all__ = ["AXIAL_TOPIC", "COMMAND_KEYWORDS", "DRILLING_KEYS", "DRILLING_STATUS_NAME", "DRILLING_TOPIC", "HOOK_JOINT",
+           "axial_joint_states", "axial_messages", "axial_topics", "drilling_state",
+           "CLOCK_TOPIC", "COMMAND_TOPICS", "CONFIG_TOPIC", "FRAME_ID", "JOINT_NAMES", "NOT_AVAILABLE",
            "CONTROL_KEYS", "SETPOINTS_STATUS_NAME", "SETPOINTS_TOPIC", "SETPOINT_KEYS", "STATE_TOPICS", "STRING_TOPIC",
            "TOPICS",
            "VIBRATION_KEYS", "VIBRATION_STATUS_NAME", "bha_velocity", "bit_angular_velocity", "clock_message",

@@ -37,7 +37,8 @@ class ContractLogWriter:
         self._w.add_drill_twin_metadata(yaml_text, {ORIGIN_KEY: OFFLINE_ORIGIN})
         self._string = cfg.string.model == "distributed"
         self._string_msg = None
-        for topic, msg_type in C.STATE_TOPICS + ((C.STRING_TOPIC,) if self._string else ()):
+        self._axial_msgs: dict = {}
+        for topic, msg_type in C.STATE_TOPICS + ((C.STRING_TOPIC,) if self._string else ()) + C.axial_topics(cfg):
             self._w.add_channel(topic_path(topic, namespace), C.type_name(msg_type), reliable_qos_yaml(10))
         self._setpoints_topic = topic_path(C.SETPOINTS_TOPIC[0], namespace)
         self._w.add_channel(self._setpoints_topic, C.type_name(C.SETPOINTS_TOPIC[1]), transient_local_qos_yaml(10))
@@ -51,10 +52,8 @@ class ContractLogWriter:
     def _write_commands(self, snap) -> None:
         from std_msgs.msg import Float64
 
-        values = {"cmd/rotary_speed": snap.targets[R.U_SPEED], "cmd/wob": snap.targets[R.U_WOB],
-                  "cmd/top_drive_torque": snap.targets[R.U_TORQUE]}
-        for topic, _ in C.COMMAND_TOPICS:
-            self._w.write_message(topic_path(topic, self._ns), Float64(data=float(values[topic])), 0)
+        for (topic, _), target in zip(C.COMMAND_TOPICS, snap.targets):  # rotor.U_* order
+            self._w.write_message(topic_path(topic, self._ns), Float64(data=float(target)), 0)
             self.count += 1
 
     def __call__(self, snap, metrics: dict) -> None:
@@ -69,6 +68,7 @@ class ContractLogWriter:
         if profile is not None:
             self._string_msg = profile
             msgs = {**msgs, C.STRING_TOPIC[0]: profile}
+        msgs = {**msgs, **C.axial_messages(snap, self._cfg, self._cfg.well.name, stamp, self._axial_msgs)}
         self._setpoints_msg = C.setpoints_message(snap, snap.t_s, stamp, out=self._setpoints_msg)
         self._w.write_message(self._setpoints_topic, self._setpoints_msg, t_ns)
         self.count += 1

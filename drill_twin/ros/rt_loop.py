@@ -458,9 +458,10 @@ class TwinEngine:
 
     # -- inputs (any thread) -----------------------------------------------------------------------------------------
     def command(self, rotary_speed_rad_s: float | None = None, wob_n: float | None = None,
-                top_drive_torque_n_m: float | None = None) -> None:
+                top_drive_torque_n_m: float | None = None, block_velocity_m_s: float | None = None) -> None:
         """Accept new setpoint targets (SI), or raise ParameterError (the core's message) and keep the old ones."""
-        new = {R.U_SPEED: rotary_speed_rad_s, R.U_WOB: wob_n, R.U_TORQUE: top_drive_torque_n_m}
+        new = {R.U_SPEED: rotary_speed_rad_s, R.U_WOB: wob_n, R.U_TORQUE: top_drive_torque_n_m,
+               R.U_BLOCKV: block_velocity_m_s}
         with self.lock:
             try:
                 self._set_targets({k: v for k, v in new.items() if v is not None})
@@ -543,7 +544,9 @@ class TwinEngine:
                 and self._clock() - self._last_cmd > timeout):
             self.timed_out = True
             self._target[R.U_WOB] = 0.0
-            self._notify("warn", f"no setpoint for {timeout:g} s: taking WOB off to 0 N (rotary speed held at "
+            stop = " and stopping the block" if self._target[R.U_BLOCKV] != 0.0 else ""
+            self._target[R.U_BLOCKV] = 0.0  # a lost link must not leave the drawworks running
+            self._notify("warn", f"no setpoint for {timeout:g} s: taking WOB off to 0 N{stop} (rotary speed held at "
                          f"{self._target[R.U_SPEED]:.3f} rad/s); send cmd/wob to resume")
         applied = self.sim.targets
         if (applied == self._target).all():  # the usual case: nothing to ramp

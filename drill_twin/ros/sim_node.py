@@ -68,7 +68,8 @@ class SimNode(Node):
         q = self.settings.qos
         rel = ReliabilityPolicy.RELIABLE if q.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT
         qos = QoSProfile(depth=q.depth, reliability=rel)
-        self._pubs = {topic: self.create_publisher(t, topic, qos) for topic, t in C.STATE_TOPICS + (C.STRING_TOPIC,)}
+        self._pubs = {topic: self.create_publisher(t, topic, qos)  # hoist.mode is not live: the axial topics stay
+                      for topic, t in C.STATE_TOPICS + (C.STRING_TOPIC,) + C.axial_topics(cfg)}
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._config_pub = self.create_publisher(C.CONFIG_TOPIC[1], C.CONFIG_TOPIC[0], latched)
@@ -93,6 +94,7 @@ class SimNode(Node):
         self._epoch_ns = self.get_clock().now().nanoseconds
         self._msgs: dict = {}
         self._string_msg = None  # string/joint_states, reused like the state messages
+        self._axial_msgs: dict = {}  # drilling/state and string/axial_states, the same
         self._faulted = ""
         self._fault_since: float | None = None  # monotonic time the current fault was first seen
         self._fault_gap_s = 0.0  # twin time of the steps the faulted slot did not take
@@ -165,6 +167,8 @@ class SimNode(Node):
         if profile is not None:
             self._string_msg = profile
             self._pubs[C.STRING_TOPIC[0]].publish(profile)
+        for topic, msg in C.axial_messages(snap, cfg, cfg.well.name, stamp, self._axial_msgs).items():
+            self._pubs[topic].publish(msg)
         self._views.publish(snap, cfg, stamp)
         self._published += 1
         return frame.steps * self.engine.config.sim.dt_s
@@ -177,7 +181,7 @@ class SimNode(Node):
     # -- executor threads ----------------------------------------------------------------------------------------------
     def _on_command(self, index: int, msg: Float64) -> None:
         topic = C.COMMAND_TOPICS[index][0]
-        kw = ("rotary_speed_rad_s", "wob_n", "top_drive_torque_n_m")[index]
+        kw = C.COMMAND_KEYWORDS[index]
         try:
             self.engine.command(**{kw: msg.data})
         except ValueError as exc:  # ParameterError: the core's message says what and why

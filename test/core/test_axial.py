@@ -197,6 +197,8 @@ def test_lift_off_with_the_wob_setpoint_at_zero():
     assert snap.outputs[R.O_WOB] == 0.0
     assert snap["bit_torque_n_m"] == 0.0
     assert ax[2 * n + AX.AS_ZB] < ax[2 * n + AX.AS_DEEP]  # the bit is above the hole bottom
+    assert snap["on_bottom"] == 0.0 and snap["bit_depth_m"] < snap["hole_depth_m"]
+    assert snap["rop_m_s"] == 0.0  # the last 10 s drilled nothing
 
 
 def test_rgd_steady_drilling_matches_the_closed_form():
@@ -204,9 +206,11 @@ def test_rgd_steady_drilling_matches_the_closed_form():
     regenerative instability of the default 100-MPa rock is absent this soft; measured ROP +-3 m/h around 50) and
     the depth of cut, ROP and torque on bit are the RGD closed form's at the mean WOB and bit speed."""
     cfg = config(**{"hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 60e3, "sim.initial_state": "steady",
-                    "drive.rotary_speed_rpm": 120.0, "drive.mode": "speed", "bit.rock_strength_pa": 20e6})
+                    "drive.rotary_speed_rpm": 120.0, "drive.mode": "speed", "bit.rock_strength_pa": 20e6,
+                    "hoist.rop_window_s": 3.0})
     sim = Simulator(cfg)
     assert sim.step(20000).ok
+    hole0 = sim.snapshot()["hole_depth_m"]
     rows = []
     for _ in range(3000):
         assert sim.step(1).ok
@@ -221,3 +225,9 @@ def test_rgd_steady_drilling_matches_the_closed_form():
     assert doc == pytest.approx(ref["depth_of_cut_m"], rel=0.01)
     assert rop == pytest.approx(ref["rop_m_s"], rel=0.01)
     assert tob == pytest.approx(ref["tob_n_m"], rel=0.01)
+    # the rig's view of the same 3 s: ROP over hoist.rop_window_s from the hole depth, the hole deepened by it, the
+    # bit on bottom (within one depth of cut of the deepest cut)
+    assert snap["rop_m_s"] == pytest.approx(rop, rel=0.01)
+    assert snap["hole_depth_m"] - hole0 == pytest.approx(rop * 3.0, rel=0.01)
+    assert snap["on_bottom"] == 1.0 and 0.0 <= snap["hole_depth_m"] - snap["bit_depth_m"] < 2 * doc
+    assert snap["hole_depth_m"] > cfg.pipe.length_m

@@ -7,6 +7,8 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message, serialize_message
 
+from drill_twin.core import axial_string as AXS
+from drill_twin.core import distributed as D
 from drill_twin.core import rotor as R
 from drill_twin.core.params import Config
 from drill_twin.core.settings import iter_settings
@@ -50,7 +52,44 @@ def test_topic_contract():
         ("twin/config", "std_msgs/msg/String"),
     ]
     assert all(not t.startswith("/") for t, _ in C.TOPICS + C.COMMAND_TOPICS)
-    assert [t for t, _ in C.COMMAND_TOPICS] == ["cmd/rotary_speed", "cmd/wob", "cmd/top_drive_torque"]
+    assert [t for t, _ in C.COMMAND_TOPICS] == ["cmd/rotary_speed", "cmd/wob", "cmd/top_drive_torque",
+                                                "cmd/block_velocity"]
+    assert [(t, C.type_name(m)) for t, m in C.axial_topics(twin_config(**{"hoist.mode": "block_velocity"}))] == [("drilling/state", "diagnostic_msgs/msg/DiagnosticArray"),
+                  ("string/axial_states", "sensor_msgs/msg/JointState")]
+    assert C.axial_topics(Config()) == ()  # hoist.mode = wob: no axial string, no axial topics
+
+
+def test_axial_messages_map_the_drilling_snapshot(snap):
+    """With the axial string (off bottom, block still): the hook joint on drive/joint_states, drilling/state and
+    string/axial_states carry the snapshot's values; the wob-mode snapshot has neither."""
+    cfg = twin_config(**{"hoist.mode": "block_velocity", "bit.model": "rgd", "bit.wob_n": 0.0,
+                         "sim.initial_state": "off_bottom", "hoist.off_bottom_clearance_m": 2.0})
+    sim = Simulator(cfg)
+    assert sim.step(200).ok
+    ax = sim.snapshot()
+    assert C.axial_messages(snap, Config(), "w", STAMP) == {}
+    assert C.joint_states(snap, STAMP).name == ["top_drive", "bit"]
+    js = C.joint_states(ax, STAMP)
+    assert js.name == ["top_drive", "bit", "hook"] and len(js.position) == len(js.velocity) == len(js.effort) == 3
+    hanging = AXS.axial_elements(cfg, D.string_elements(cfg).depth_m, cfg.pipe.length_m / cfg.string.elements)
+    assert js.effort[2] == ax.outputs[R.O_HOOK] == pytest.approx(hanging.off_bottom_hook_load_n, rel=0.01)
+    msgs = C.axial_messages(ax, cfg, "w", STAMP)
+    assert set(msgs) == {"drilling/state", "string/axial_states"}  # t = 0.2 s: a string-rate sample (10 Hz)
+    d = kv(msgs["drilling/state"])
+    assert list(d) == list(C.DRILLING_KEYS)
+    assert msgs["drilling/state"].status[0].message == "off bottom" and d["on_bottom"] == "false"
+    assert float(d["hole_depth_m"]) == pytest.approx(cfg.pipe.length_m)
+    assert float(d["bit_depth_m"]) == pytest.approx(cfg.pipe.length_m - 2.0, abs=0.01)
+    assert float(d["hook_load_n"]) == pytest.approx(js.effort[2], rel=1e-8)
+    assert float(d["wob_n"]) == 0.0 and float(d["rop_m_s"]) == 0.0
+    prof = msgs["string/axial_states"]
+    n = ax.n_elements
+    assert prof.name == C.element_joint_names(n) and len(prof.effort) == n
+    assert prof.effort[0] == pytest.approx(js.effort[2], rel=1e-9)  # the top spring's tension is the hook load
+    assert prof.effort[-1] < prof.effort[0]  # the tension falls down the string by the weight below
+    assert list(prof.position) == list(ax.axial[:n])
+    for m in list(msgs.values()) + [js]:
+        assert deserialize_message(serialize_message(m), type(m)) == m
 
 
 def test_stamp_from_ns():
