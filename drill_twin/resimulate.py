@@ -27,6 +27,7 @@ import numpy as np
 
 from .config_io import load_config, load_yaml_strict, parameters_section
 from .core import rotor as R
+from .core.axial_string import axial_on
 from .core.params import RENAMED, legacy_keys
 from .core.errors import ParameterError
 from .core.params import Config
@@ -349,10 +350,15 @@ def resimulate(path: str | Path) -> Deviation:
     origin = log_origin(log)
     tl = _timeline(log)
     dev = _empty(origin)
-    if origin == "live" and tl.setpoints:
+    axial = axial_on(cfg)  # its state (axial motion, the cut rock surface) is not in the state topics
+    if origin == "live" and tl.setpoints and not axial:
         _from_recorded_state(cfg, tl, dev)
     else:
-        if origin == "live":
+        if origin == "live" and axial:
+            dev.warnings.append("the axial string's state (the elements' axial motion, the cut rock surface) is not "
+                                "in the log: re-simulating from the initial state at t = 0 with the cmd/* setpoints "
+                                "at their log times, which needs the log to hold the twin from its start")
+        elif origin == "live":
             dev.warnings.append(f"no {SETPOINTS} in the log (recorded before the twin published it, or excluded): "
                                 "re-simulating from the initial state at t = 0 with the cmd/* setpoints at their "
                                 "log times, which needs the log to hold the twin from its start")

@@ -93,3 +93,24 @@ def test_an_offline_log_of_the_axial_string_holds_its_topics_and_resimulates_exa
     assert {"/drilling/state", "/string/axial_states", "/cmd/block_velocity", "/drive/joint_states"} <= topics
     dev = resimulate(out)
     assert dev.max_relative == 0.0 and dev.scale["hook_load_n"] > 1e5  # the string's weight, compared exactly
+
+
+def test_a_live_log_of_the_axial_string_resimulates_from_its_start_and_says_why(tmp_path, monkeypatch):
+    """The axial block is not in the state topics: a live log (here: the offline writer's, marked live) is
+    re-simulated from t = 0 with a one-line warning, not from its first recorded state with a wrong axial state."""
+    from drill_twin.core.params import Config
+    from drill_twin.core.settings import replace_dotted
+    from drill_twin.offline import run_offline
+    from drill_twin.resimulate import resimulate
+    from drill_twin.ros import offline_log
+
+    cfg = replace_dotted(Config(), AXIAL)
+    monkeypatch.setattr(offline_log, "OFFLINE_ORIGIN", "live")
+    sink = offline_log.ContractLogWriter(tmp_path / "live.mcap", cfg)
+    try:
+        run_offline(cfg, 1.0, sink=sink, keep=False)
+    finally:
+        sink.close()
+    dev = resimulate(tmp_path / "live.mcap")
+    assert dev.origin == "live" and dev.start_s == 0.0 and dev.max_relative == 0.0
+    assert len(dev.warnings) == 1 and "the axial string's state" in dev.warnings[0]
