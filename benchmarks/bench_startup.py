@@ -57,7 +57,7 @@ def _cpu_s(pid: int) -> float:
     return sum(int(v) for v in fields[11:15]) / os.sysconf("SC_CLK_TCK")
 
 
-def first_message_s(exe: str, cache: str, domain: int, timeout: float = 300.0) -> tuple[float, float]:
+def first_message_s(exe: str, cache: str | None, domain: int, timeout: float = 300.0) -> tuple[float, float]:
     """(wall seconds from Popen to the first bit/angular_velocity received, CPU seconds the twin's process used by
     then) (inf, nan if none came). On a loaded machine the wall time grows with the load; the CPU time much less,
     and on an idle machine it is what the wall time would be, less discovery and waiting."""
@@ -73,7 +73,10 @@ def first_message_s(exe: str, cache: str, domain: int, timeout: float = 300.0) -
     node.create_subscription(Vector3Stamped, "bit/angular_velocity", lambda m: got.append(time.monotonic()), 10)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    if cache is not None:  # else the installed package's own cache (__pycache__ beside the kernels)
+        env["NUMBA_CACHE_DIR"] = cache
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # a user's Python writes and reuses .pyc files
     t0 = time.monotonic()
     proc = subprocess.Popen([exe], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -93,9 +96,17 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--exe", default=str(ROOT / ".venv" / "bin" / "sim_node"))
     ap.add_argument("--phases", action="store_true", help="also time the phases inside one process")
+    ap.add_argument("--warm-only", action="store_true",
+                    help="only warm starts, with the installed package's own kernel cache (no cold compile)")
     a = ap.parse_args()
     domain = 150 + os.getpid() % 20
     print(f"sim_node start-up to the first state message ({a.exe}; load average {os.getloadavg()[0]:.1f})")
+    if a.warm_only:
+        first_message_s(a.exe, None, domain)  # fills the cache if it is not yet
+        for run in range(a.runs):
+            wall, cpu = first_message_s(a.exe, None, domain)
+            print(f"  warm start {run + 1}: {wall:6.2f} s wall ({cpu:5.2f} s CPU); load {os.getloadavg()[0]:.1f}")
+        return
     for run in range(a.runs):
         with tempfile.TemporaryDirectory(prefix="numba-cache-") as cache:
             cold = first_message_s(a.exe, cache, domain)

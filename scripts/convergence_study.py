@@ -4,9 +4,9 @@
 
 For each case (inclination, rpm, start) and each N: the stuck fraction and severity of the classifier's last window,
 the mean surface torque of the last 20 s, and the grid-mode measure of the element speeds (rms second difference /
-rms first difference along the string, averaged over the samples after 5 s). The criterion of the issue: N -> 2N
-changes severity and stuck fraction by <= 0.05 and never the regime; the grid measure <= 0.5. Each N is one batch
-of all cases (the batch engine steps them in parallel, as `drill-twin sweep` does). CPU-heavy: run it with nice.
+rms first difference along the string, averaged over every 10th sample after 5 s). The criterion of the issue: N -> 2N
+changes severity and stuck fraction by <= 0.05 and never the regime; the grid measure <= 0.5. The cases run one after
+the other through the offline Simulator (the kernel the node and the batch engine share). CPU-heavy: run it with nice.
 """
 from __future__ import annotations
 
@@ -36,12 +36,17 @@ def run_case(inc: int, rpm: float, start: str, n: int, duration: float, extra: d
     cfg = load_config(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
                                  "drive.rotary_speed_rpm": rpm, "string.elements": n, "sim.initial_state": start,
                                  **extra})
-    res = run_offline(cfg, duration, keep=True)
+    speeds = []  # the element speeds, every 10th sample after the start transient (5 s)
+
+    def sink(snap, _metrics) -> None:
+        if snap.t_s > 5.0 and round(snap.t_s * cfg.sim.output_rate_hz) % 10 == 0:
+            speeds.append(snap.element_speeds_rad_s.copy())
+
+    res = run_offline(cfg, duration, sink=sink, keep=True)  # (the kept states are the rotor's 9 only)
     last = res.t > duration - 20.0
-    el = res.states[:, 9 + n:]
     return {"stuck": res.vibration["stuck_fraction"], "severity": res.vibration["severity"],
             "regime": res.vibration["regime"], "torque": float(res.column("surface_torque_n_m")[last].mean()),
-            "grid": grid_ratio(el[res.t > 5.0]), "fault": res.fault}
+            "grid": grid_ratio(np.array(speeds)), "fault": res.fault}
 
 
 def main() -> None:
