@@ -30,7 +30,8 @@ from drill_twin.ros import conversions as C  # noqa: E402
 from drill_twin.ros.rt_loop import LoopStats, RealTimeLoop, TwinEngine  # noqa: E402
 from drill_twin.ros.sim_node import SimNode  # noqa: E402
 
-from ros_helpers import Collector, RosHarness, all_finite, latched_qos, twin_config, wait_until  # noqa: E402
+from ros_helpers import (Collector, RosHarness, all_finite, latched_qos, tap_publisher, twin_config,  # noqa: E402
+                         wait_until)
 
 RATE_HZ = 100.0
 PERIOD_NS = 10_000_000
@@ -88,15 +89,22 @@ def mean_after(col, since, getter):
 
 
 # -- ROS node ---------------------------------------------------------------------------------------------------------
-def rate_and_stamp_problems(cols, t0, t1):
+def published_series(twin):
+    """{state topic: [(monotonic time of the publish call, header stamp [ns])]}: what the twin sends. The rates are
+    measured here, not at a probe subscription, whose executor falls behind on a loaded machine (it received 86 Hz
+    of a twin publishing 100 Hz in a clean-clone run with both cores busy); reception is checked separately."""
+    return {topic: tap_publisher(twin, topic, lambda m: (time.monotonic(), stamp_ns(m))) for topic, _ in C.STATE_TOPICS}
+
+
+def rate_and_stamp_problems(series, t0, t1):
     """What is wrong with the window [t0, t1] of every state topic ([] if nothing)."""
     problems = []
-    for topic, col in cols.items():
-        items = col.items(t0, t1)
+    for topic, sent in series.items():
+        items = [stamp for t, stamp in list(sent) if t0 <= t <= t1]
         rate = len(items) / (t1 - t0)
         if abs(rate - RATE_HZ) > 0.05 * RATE_HZ:
             problems.append(f"{topic}: {rate:.1f} Hz")
-        d = np.diff([stamp_ns(m) for _, m in items])
+        d = np.diff(items)
         if not ((d > 0).all() and (d % PERIOD_NS == 0).all()):
             problems.append(f"{topic}: stamp steps {sorted(set(d.tolist()))[:5]} ns")
         if np.mean(d == PERIOD_NS) < 0.98:
@@ -106,13 +114,14 @@ def rate_and_stamp_problems(cols, t0, t1):
 
 def test_rates_and_stamps(ros, twin):
     cols = collect_all(ros)
-    assert wait_until(lambda: all(c.items() for c in cols.values()), 5.0)
+    series = published_series(twin)
+    assert wait_until(lambda: all(c.items() for c in cols.values()), 5.0)  # every topic reaches a subscriber
     time.sleep(0.3)
     for attempt in range(2):  # one retry, only if the twin itself reports a starved loop (shared machine)
         t0, skipped0 = time.monotonic(), twin.loop.stats.skipped_slots
         time.sleep(3.0)
         t1 = time.monotonic()
-        problems = rate_and_stamp_problems(cols, t0, t1)
+        problems = rate_and_stamp_problems(series, t0, t1)
         starved = twin.loop.stats.skipped_slots > skipped0 or twin.loop.stats.slips
         if not problems or not starved:
             break
@@ -278,16 +287,18 @@ def test_setpoint_parameters_follow_the_accepted_commands(ros, twin):
 def test_reset_and_pause(ros, twin):
     bit = Collector(ros.probe, C.STATE_TOPICS[2][1], "bit/angular_velocity", 1000)
     js = Collector(ros.probe, C.STATE_TOPICS[4][1], "drive/joint_states", 1000)
-    assert bit.wait_count(100, 5.0)
+    sent = tap_publisher(twin, "bit/angular_velocity", stamp_ns)  # what the twin publishes: the probe's queue
+    assert bit.wait_count(100, 5.0)  # delivered 28 samples sent before the pause 0.1-0.5 s after it, under load
     r = ros.call(SetBool, "pause", SetBool.Request(data=True))
     assert r.success
     t_paused = twin.engine.t_s()
     time.sleep(0.1)
-    n = len(bit.items())
+    n = len(sent)
     time.sleep(0.4)
-    assert len(bit.items()) == n and twin.engine.t_s() == t_paused
+    assert len(sent) == n and twin.engine.t_s() == t_paused  # nothing published, no time stepped while paused
+    n_rx = len(bit.items())
     assert ros.call(SetBool, "pause", SetBool.Request(data=False)).success
-    assert bit.wait_count(n + 20, 2.0)
+    assert bit.wait_count(n_rx + 20, 2.0)
     d = np.diff([stamp_ns(m) for m in bit.msgs()])
     assert (d % PERIOD_NS == 0).all() and (d > 0).all()  # the pause left no gap and no jump back
     turned = js.last().position[0]
