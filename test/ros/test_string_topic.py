@@ -13,7 +13,7 @@ import pytest  # noqa: E402
 from drill_twin.ros import conversions as C  # noqa: E402
 from drill_twin.ros.sim_node import SimNode  # noqa: E402
 
-from ros_helpers import WAIT_SLACK, Collector, RosHarness, twin_config  # noqa: E402
+from ros_helpers import WAIT_SLACK, Collector, RosHarness, tap_publisher, twin_config  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -27,11 +27,14 @@ def test_string_profile_is_published_at_its_own_rate(ros):
     twin = ros.add(SimNode(twin_config(**{"string.elements": 40}), context=ros.context))
     try:
         prof = Collector(ros.probe, C.STRING_TOPIC[1], C.STRING_TOPIC[0], 100)
-        bit = Collector(ros.probe, C.STATE_TOPICS[2][1], "bit/angular_velocity", 1000)
+        # the rates compared on what the twin publishes: a probe's queue drops samples on a loaded machine
+        sent_bit = tap_publisher(twin, "bit/angular_velocity", lambda m: None)
+        sent_prof = tap_publisher(twin, C.STRING_TOPIC[0], lambda m: None)
         assert prof.wait_count(5, 10.0 * WAIT_SLACK), "no string/joint_states"
-        bit.clear()
         prof.clear()
+        n_bit, n_prof = len(sent_bit), len(sent_prof)
         assert prof.wait_count(11, 10.0 * WAIT_SLACK)
+        n_bit, n_prof = len(sent_bit) - n_bit, len(sent_prof) - n_prof
         msgs = prof.msgs()
         stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs]
         steps = [b - a for a, b in zip(stamps, stamps[1:])]
@@ -39,7 +42,7 @@ def test_string_profile_is_published_at_its_own_rate(ros):
         # time, so a step may be a whole multiple of 100 ms, never anything else
         assert all(d > 0 and d % 100_000_000 == 0 for d in steps), steps
         assert sum(d == 100_000_000 for d in steps) >= 0.8 * len(steps), steps
-        assert len(bit.msgs()) >= 8 * (len(msgs) - 1)  # the state topics go ten times as often
+        assert n_prof >= 10 and n_bit >= 8 * (n_prof - 1)  # the state topics go ten times as often
         m = msgs[-1]
         assert list(m.name) == C.element_joint_names(40) and m.header.frame_id == C.FRAME_ID
         assert len(m.position) == len(m.velocity) == len(m.effort) == 40
