@@ -187,14 +187,20 @@ DRILLING_NAMES = ("bit_depth_m", "hole_depth_m", "block_position_m", "block_velo
                   "rop_m_s", "on_bottom")
 
 
+def hole_bottom_z(axial: np.ndarray, n: int) -> float:
+    """The hole bottom's axial coordinate in an axial block of ``n`` elements: the deepest cut, or the bit when it
+    is deeper (the sweep records a cut after the step that made it: the bit may be a hair deeper)."""
+    b = 2 * n
+    return float(max(axial[b + AX.AS_DEEP], axial[b + AX.AS_ZB]))
+
+
 def drilling_values(axial: np.ndarray, n: int, bottom0_md_m: float, bottom0_z_m: float, rop_m_s: float,
                     wob_n: float) -> np.ndarray:
     """DRILLING_NAMES from an axial block ``axial`` (Snapshot.axial) of ``n`` elements. The hole bottom at the
     start (axial coordinate ``bottom0_z_m``) is at measured depth ``bottom0_md_m`` (pipe.length_m: the string's
     length is the bit depth on bottom); depths move with the axial coordinates from there."""
     b = 2 * n
-    zb = axial[b + AX.AS_ZB]
-    deep = max(axial[b + AX.AS_DEEP], zb)  # the sweep records the cut after the step: the bit may be a hair deeper
+    zb, deep = axial[b + AX.AS_ZB], hole_bottom_z(axial, n)
     return np.array([bottom0_md_m + zb - bottom0_z_m, bottom0_md_m + deep - bottom0_z_m, axial[b + AX.AS_ZBLK],
                      axial[b + AX.AS_VBLK], axial[b + AX.AS_VB], rop_m_s, 1.0 if wob_n > 0.0 else 0.0])
 
@@ -208,5 +214,5 @@ def element_tensions_n(axial: np.ndarray, ax: AxialElements) -> np.ndarray:
     return ax.stiffness_n_m[:n] * (u - above)
 
 
-__all__ = ["AxialElements", "DRILLING_NAMES", "drilling_values", "element_tensions_n", "axial_elements", "axial_on", "bit_radius_m",
+__all__ = ["AxialElements", "DRILLING_NAMES", "drilling_values", "element_tensions_n", "hole_bottom_z", "axial_elements", "axial_on", "bit_radius_m",
            "line_stiffness_n_m", "pack_axial", "rgd_constants", "static_state", "steady_cut"]

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import axial as AX
 from . import axial_string as AXS
 from . import distributed as D
 from . import drive_control as DC
@@ -394,8 +393,7 @@ class Simulator:
     # -- drilling progress (axial string) --------------------------------------------------------------------------
     def _deep_z(self) -> float:
         """The hole bottom's axial coordinate: the deepest cut, or the bit if it is deeper (axial_string)."""
-        b = self._n_torsional + 2 * self._ax.mass_kg.shape[0]
-        return float(max(self._s[b + AX.AS_DEEP], self._s[b + AX.AS_ZB]))
+        return AXS.hole_bottom_z(self._s[self._n_torsional:], self._ax.mass_kg.shape[0])
 
     def _start_drilling_record(self) -> None:
         """At a (re)start: the hole bottom's axial coordinate that is at MD pipe.length_m, and the ROP history."""

@@ -10,7 +10,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..config_io import dump_yaml
-from ..core import rotor as R
 from ..core.drive_control import drive_label
 from ..core.params import Config
 from ..mcap_io import OFFLINE_ORIGIN, ORIGIN_KEY, McapLogWriter, reliable_qos_yaml, transient_local_qos_yaml
