@@ -3,6 +3,8 @@ params.py to the kernel never goes back up a level. Counts module-level and func
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 CORE = Path(__file__).resolve().parents[2] / "drill_twin" / "core"
@@ -38,3 +40,14 @@ def test_no_import_circle_in_the_core():
             visit(name, [name])
     assert {"params", "equivalent", "distributed", "derived", "validation", "stability"} <= set(graph)
     assert not graph["params"] & {"equivalent", "distributed", "derived", "stability", "validation"}
+
+
+def test_the_shipped_twin_starts_without_scipy_optimize():
+    """Issue 22 item 6 (first message within 2 s): scipy.optimize costs 0.35 s of imports and is needed only by the
+    torsional-frequency search and the steady start, which sim_node's start on the shipped default never runs. A
+    module-level import would put it back on every start. (scipy.linalg is imported by numba itself, on its first
+    cache load, so it is not ours to avoid.)"""
+    code = ("import sys; import drill_twin.ros.sim_node; from drill_twin.config_io import load_config; "
+            "from drill_twin.core.simulator import Simulator; s = Simulator(load_config()); s.step(0.01); "
+            "bad = sorted(m for m in sys.modules if m.startswith('scipy.optimize')); assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=600)
