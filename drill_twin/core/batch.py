@@ -66,11 +66,15 @@ def setup(cfgs: Sequence[Config], sims: list[Simulator] | None = None):
         raise ParameterError("scenarios", 0, "at least one scenario")
     dt = float(_common(cfgs, "sim.dt_s", lambda c: c.sim.dt_s))
     vib = _common(cfgs, "vibration", lambda c: c.vibration)
-    _common(cfgs, "string.model / string.elements",
-            lambda c: (c.string.model, c.string.elements if c.string.model == "distributed" else 0))
+    _common(cfgs, "string.model / string.elements / string.scheme",
+            lambda c: (c.string.model, c.string.elements if c.string.model == "distributed" else 0,
+                       c.string.scheme if c.string.model == "distributed" else ""))
     _common(cfgs, "hoist.mode / bit.surface_cells (the axial string's layout)",
             lambda c: (c.hoist.mode == "wob", c.bit.surface_cells if c.hoist.mode != "wob" else 0))
     rows = [s.kernel_arrays() for s in (sims if sims is not None else [Simulator(c) for c in cfgs])]
+    if len({r[0].shape for r in rows}) > 1:  # the characteristics scheme's cells follow pipe length and step
+        raise ParameterError("scenarios", len(rows), "one kernel state size (pipe.length_m with string.scheme = "
+                             "characteristics)")
     S = np.array([r[0] for r in rows])
     U = np.array([r[1] for r in rows])
     P = np.array([r[2] for r in rows])

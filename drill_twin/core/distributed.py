@@ -218,6 +218,9 @@ def rhs(s, u, p, ds, o):
     if n == 0:
         R.rhs(s, u, p, ds, o)
         return
+    if p[R.P_WAVE] != 0.0:
+        rhs_wave(s, u, p, ds, o)
+        return
     if p[R.P_AX] != 0.0:
         rhs_axial(s, u, p, ds, o, ds, False)
         return
@@ -252,6 +255,11 @@ def element_friction(s, p, out):
     """Friction torque [N m] of each element at state ``s`` into ``out`` (N,) (the hold's share in the stick
     band, the sliding law's outside it)."""
     n = int(p[R.P_NEL])
+    if p[R.P_WAVE] != 0.0:  # the characteristics scheme keeps each node's friction of its last step
+        sw = R.N_STATE + 2 * n + WS_FR
+        for i in range(n):
+            out[i] = s[sw + i]
+        return
     if p[R.P_AX] != 0.0:  # the axial string's law (its inputs do not enter the elements' friction)
         rhs_axial(s, np.zeros(R.N_INPUT), p, np.empty(s.shape[0]), np.empty(R.N_OUT), out, True)
         return
@@ -267,11 +275,210 @@ def element_friction(s, p, out):
 def spring_torques(s: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Torque [N m] in each of the N+1 springs (top drive - element 0 first, element N-1 - BHA last)."""
     n = int(p[R.P_NEL])
+    if p[R.P_WAVE] != 0.0:  # the characteristics scheme: the torque at the top of each segment, of its last step
+        sw = R.N_STATE + 2 * n + WS_FR + n
+        return s[sw:sw + n + 1].copy()
     ok = offsets(n)[1]
     angles = np.concatenate(([s[R.S_TD]], s[R.N_STATE:R.N_STATE + n], [s[R.S_PHI]]))
     return p[ok:ok + n + 1] * -np.diff(angles)
 
 
+# --- the characteristics scheme (string.scheme = characteristics, MODEL.md 7.7) ----------------------------------
+# Between the friction nodes (the element centres) the pipe is a lossless line: with the speed w = f + g and the
+# torque T = Z (f - g) (Z = J_p sqrt(G rho), f travelling down and g up at c = sqrt(G/rho)), each wave keeps its value
+# while it travels, so at Courant number 1 (a cell = c dt) a step moves every cell by one: a ring buffer per segment
+# and direction. A node is massless (the inertia is in the lines): its incoming waves f_a (from above) and g_b (from
+# below) give the torque balance 2 Z (f_a + g_b - w) = F(w) (friction + mud of its element), solved exactly
+# (wave_node), and it sends w - f_a up and w - g_b down. The top drive and the BHA take the RK4 step with the line
+# torques Z (w_td - 2 g) and Z (2 f - w_bha), their arriving wave held at the mean of its values at the step's ends.
+# Parameter block at p[P_WAVE]: Z [N m s/rad], M (cells per direction), the N+1 segments' delays [steps] (top drive -
+# node 0, node i-1 - node i, node N-1 - BHA), their buffer offsets. State block after the 9 + 2N entries:
+WS_K, WS_AU0, WS_ADN, WS_TZ, WS_FR = range(5)  # steps taken; the up-wave held at the top drive and the down-wave at
+# the BHA over the next step [rad/s]; the nodes' total friction [N m]; then the node frictions (N) [N m], the torque at
+# the top of each segment (N+1) [N m], the down-going cells (M) and the up-going cells (M) [rad/s]
+N_WAVE_HEAD = 4  # the entries the RK4 stages read (WS_K .. WS_TZ)
+
+
+def pipe_impedance(cfg: Config) -> float:
+    """Torsional characteristic impedance of the drill pipe Z = J_p sqrt(G rho) [N m s/rad]."""
+    p = cfg.pipe
+    jp = math.pi / 32.0 * (p.od_m**4 - p.id_m**4)
+    return jp * math.sqrt(p.shear_modulus_pa * p.density_kg_m3)
+
+
+def wave_delays(cfg: Config) -> np.ndarray:
+    """The N+1 segments' wave travel times in whole steps: each node's depth (element centre) as a whole number of
+    steps of travel c dt from the top drive, the BHA at round(L / (c dt)) (MODEL.md 7.7)."""
+    p, n = cfg.pipe, int(cfg.string.elements)
+    cell = math.sqrt(p.shear_modulus_pa / p.density_kg_m3) * cfg.sim.dt_s
+    depth = np.concatenate(([0.0], (np.arange(n) + 0.5) * p.length_m / n, [p.length_m]))
+    return np.diff(np.rint(depth / cell).astype(np.int64))
+
+
+def wave_state_size(n: int, cells: int) -> int:
+    """Length of the characteristics scheme's state block for ``n`` nodes and ``cells`` cells per direction."""
+    return WS_FR + 2 * n + 1 + 2 * cells
+
+
+def pack_waves(p: np.ndarray, cfg: Config) -> np.ndarray:
+    """The distributed string's packed parameters ``p`` with the characteristics scheme's block appended."""
+    n = int(p[R.P_NEL])
+    m = wave_delays(cfg)
+    pw = p.shape[0]
+    out = np.concatenate((p, np.zeros(2 + 2 * (n + 1))))
+    out[R.P_WAVE] = pw
+    out[pw] = pipe_impedance(cfg)
+    out[pw + 1] = float(m.sum())
+    out[pw + 2:pw + 3 + n] = m
+    out[pw + 3 + n:pw + 4 + 2 * n] = np.concatenate(([0], np.cumsum(m)[:-1]))
+    return out
+
+
+def chain_params(p: np.ndarray) -> np.ndarray:
+    """The chain's packed parameters of a characteristics scheme's ``p`` (for the steady start's equilibrium)."""
+    n = int(p[R.P_NEL])
+    out = p[:param_size(n)].copy()
+    out[R.P_WAVE] = 0.0
+    return out
+
+
+def waves_from_chain(s: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The characteristics block for the string state ``s`` (9 + 2N: angles and speeds of the elements): in each
+    segment the speed interpolated linearly between its end nodes and the torque of the chain's spring there
+    (at rest: all zero; a steady rotation: exact). Used for the steady start and for set_state."""
+    n = int(p[R.P_NEL])
+    pw = int(p[R.P_WAVE])
+    z, cells = p[pw], int(p[pw + 1])
+    m = p[pw + 2:pw + 3 + n].astype(np.int64)
+    off = p[pw + 3 + n:pw + 4 + 2 * n].astype(np.int64)
+    torque = spring_torques(s[:state_size(n)], chain_params(p))
+    w = np.concatenate(([s[R.S_WTD]], s[R.N_STATE + n:R.N_STATE + 2 * n], [s[R.S_W]]))
+    blk = np.zeros(wave_state_size(n, cells))
+    d0 = WS_FR + 2 * n + 1
+    for j in range(n + 1):
+        r = np.arange(m[j])
+        slots = off[j] + (-r) % m[j]  # the cell sent r steps ago is r cells from the segment's top (down-going)
+        frac = r / m[j]
+        blk[d0 + slots] = 0.5 * (w[j] + frac * (w[j + 1] - w[j]) + torque[j] / z)
+        blk[d0 + cells + slots] = 0.5 * (w[j] + (1.0 - frac) * (w[j + 1] - w[j]) - torque[j] / z)
+    blk[WS_AU0] = 0.5 * (w[0] - torque[0] / z)
+    blk[WS_ADN] = 0.5 * (w[-1] + torque[-1] / z)
+    oc = offsets(n)[2]
+    fluid = np.array([element_fluid(float(w[1 + i]), float(p[oc + i]), p) for i in range(n)])
+    blk[WS_FR:WS_FR + n] = torque[:-1] - torque[1:] - fluid
+    blk[WS_TZ] = float(blk[WS_FR:WS_FR + n].sum())
+    blk[WS_FR + n:WS_FR + 2 * n + 1] = torque
+    return blk
+
+
+@njit
+def rhs_wave(s, u, p, ds, o):
+    """The top drive's and the BHA's rows under the characteristics scheme (the nodes are solved by wave_step)."""
+    n = int(p[R.P_NEL])
+    z = p[int(p[R.P_WAVE])]
+    sw = R.N_STATE + 2 * n
+    wob = u[R.U_WOB]
+    R.bha_rhs(s, u, p, z * (2.0 * s[sw + WS_ADN] - s[R.S_W]), 0.0, ds, o, wob, R.static_cut(wob, p))
+    R.drive_rhs(s, u, p, z * (s[R.S_WTD] - 2.0 * s[sw + WS_AU0]), ds, o)
+    o[R.O_TZ] = s[sw + WS_TZ]
+
+
+@njit
+def wave_node(wf, w_prev, tf, c, p, z):
+    """(speed [rad/s], friction torque [N m]) of a massless node whose arriving waves sum to ``wf`` [rad/s], with
+    dynamic friction torque ``tf`` and damping ``c``: 2 Z (wf - w) = fluid(w) + friction(w) (module notes above).
+
+    It holds at exactly 0 while the torque that holds it, 2 Z wf, stays within the static capacity rho_s tf (plus
+    the mud's torque at the stick band's edge, as for the chain); else it slides at the root of the balance with the
+    sliding law of friction.sliding, by Newton's method inside the bracket (0, |wf|)."""
+    rtj, rho_s, g = p[R.P_RTJ], p[R.P_TZR], p[R.P_RTJ] / p[R.P_VWP]
+    z2 = 2.0 * z
+    load = z2 * wf
+    if abs(load) <= rho_s * tf + abs(element_fluid(p[R.P_DV] / rtj, c, p)):
+        return 0.0, hold(load, rho_s * tf)
+    a = abs(wf)
+    sg = 1.0 if wf > 0.0 else -1.0
+    newtonian = int(p[R.P_FLUID]) == NEWTONIAN
+    lo, hi = 0.0, a
+    x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, (z2 * a - tf) / (z2 + c))
+    for _ in range(60):
+        e = math.exp(-x * g)
+        fl = c * x if newtonian else abs(element_fluid(x, c, p))
+        h = z2 * (a - x) - fl - tf * (1.0 + (rho_s - 1.0) * e)
+        if h == 0.0:
+            break
+        if h > 0.0:
+            lo = x
+        else:
+            hi = x
+        if newtonian:
+            dfl = c
+        else:
+            eps = 1e-9 * (1.0 + x)
+            dfl = (abs(element_fluid(x + eps, c, p)) - fl) / eps
+        dh = -z2 - dfl + tf * (rho_s - 1.0) * g * e
+        xn = x - h / dh if dh < 0.0 else 0.5 * (lo + hi)
+        if abs(xn - x) <= 1e-13 * a:  # converged (tested before the bracket, which rounding can touch)
+            x = xn
+            break
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        x = xn
+    return sg * x, sg * tf * (1.0 + (rho_s - 1.0) * math.exp(-x * g))
+
+
+@njit
+def wave_arrivals(s, p, ad, au):
+    """The waves arriving at the next step at each segment's bottom (``ad``, down-going) and top (``au``, up-going)
+    (N+1 each) [rad/s]; then the held boundary waves become the mean of their values at the step's ends."""
+    n = int(p[R.P_NEL])
+    pw = int(p[R.P_WAVE])
+    cells = int(p[pw + 1])
+    sw = R.N_STATE + 2 * n
+    d0 = sw + WS_FR + 2 * n + 1
+    k1 = int(s[sw + WS_K]) + 1
+    for j in range(n + 1):
+        slot = int(p[pw + 3 + n + j]) + k1 % int(p[pw + 2 + j])
+        ad[j] = s[d0 + slot]
+        au[j] = s[d0 + cells + slot]
+    s[sw + WS_AU0] = 0.5 * (s[sw + WS_AU0] + au[0])
+    s[sw + WS_ADN] = 0.5 * (s[sw + WS_ADN] + ad[n])
+
+
+@njit
+def wave_step(s, p, dt, ad, au):
+    """After the RK4 step of the top drive and the BHA: send their waves, solve every node (wave_node) and send its
+    waves, integrate the node angles (trapezoid), keep the frictions and torques, count the step."""
+    n = int(p[R.P_NEL])
+    pw = int(p[R.P_WAVE])
+    z, cells = p[pw], int(p[pw + 1])
+    sw = R.N_STATE + 2 * n
+    d0 = sw + WS_FR + 2 * n + 1
+    u0 = d0 + cells
+    oc, ot = P_EL + 2 * n + 1, P_EL + 3 * n + 1
+    th0, w0 = R.N_STATE, R.N_STATE + n
+    k1 = int(s[sw + WS_K]) + 1
+    s[d0 + int(p[pw + 3 + n]) + k1 % int(p[pw + 2])] = s[R.S_WTD] - au[0]
+    s[u0 + int(p[pw + 3 + 2 * n]) + k1 % int(p[pw + 2 + n])] = s[R.S_W] - ad[n]
+    s[sw + WS_FR + n] = z * (s[R.S_WTD] - 2.0 * au[0])
+    total = 0.0
+    for i in range(n):
+        w_old = s[w0 + i]
+        w, f = wave_node(ad[i] + au[i + 1], w_old, p[ot + i], p[oc + i], p, z)
+        s[u0 + int(p[pw + 3 + n + i]) + k1 % int(p[pw + 2 + i])] = w - ad[i]  # up into the segment above
+        s[d0 + int(p[pw + 4 + n + i]) + k1 % int(p[pw + 3 + i])] = w - au[i + 1]  # down into the one below
+        s[th0 + i] += 0.5 * dt * (w_old + w)
+        s[w0 + i] = w
+        s[sw + WS_FR + i] = f
+        s[sw + WS_FR + n + 1 + i] = z * (w - 2.0 * au[i + 1])
+        total += f
+    s[sw + WS_K] = float(k1)
+    s[sw + WS_AU0] = au[0]
+    s[sw + WS_ADN] = ad[n]
+    s[sw + WS_TZ] = total
+
+
 __all__ = ["P_EL", "StringElements", "element_fluid", "element_friction", "element_resist", "offsets", "pack",
-           "param_size", "rhs", "set_friction",
+           "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves", "pipe_impedance",
+           "rhs_wave", "wave_arrivals", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
            "spring_torques", "state_size", "string_elements"]

@@ -12,10 +12,10 @@ import numpy as np
 
 from . import axial as AX
 from ._jit import njit, prange
-from .distributed import rhs
+from .distributed import N_WAVE_HEAD, rhs, wave_arrivals, wave_step
 from .drive_control import C_TMEAS, drive_inputs
 from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
-                    S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, finish_outputs)
+                    S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, P_WAVE, finish_outputs)
 from .vibration import vib_update
 
 STATUS_OK = 0
@@ -23,12 +23,13 @@ STATUS_NONFINITE = 1
 
 
 @njit
-def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2):
-    """Advance ``s`` in place by one RK4 step of ``dt`` [s].
+def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n):
+    """Advance the first ``n`` entries of ``s`` in place by one RK4 step of ``dt`` [s] (all of them, except under
+    the characteristics scheme, whose nodes are solved by distributed.wave_step and whose held entries ``tmp``
+    already carries).
 
     ``o`` receives the outputs at the step's start, ``o2`` is scratch for those of the inner stages.
     """
-    n = s.shape[0]
     if int(p[P_MODE]) == MODE_SPEED:
         s[S_WTD] = u[U_SPEED]  # the kinematic drive turns at the commanded speed
     rhs(s, u, p, k1, o)
@@ -82,13 +83,23 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     n_el = int(p[P_NEL])
     sa = N_STATE + 2 * n_el
     ss = sa + 2 * n_el + AX.N_AX_SCALAR_STATE
+    waves = p[P_WAVE] != 0.0
+    n_rk = N_STATE if waves else n_state
+    ad = np.empty(n_el + 1)
+    au = np.empty(n_el + 1)
     for k in range(n_steps):
         prev[:] = s
         cprev[:] = c
         drive_inputs(s, u, p, c, dt, ue, True)
         if pa != 0:  # the drawworks' digital control, held over the step like the drive's
             AX.hoist_control(s, u[U_WOB], u[U_BLOCKV], p, sa, pa, n_el, dt)
-        rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2)
+        if waves:  # the boundary waves held over the step, where the RK4 stages read them
+            wave_arrivals(s, p, ad, au)
+            for i in range(sa, sa + N_WAVE_HEAD):
+                tmp[i] = s[i]
+        rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk)
+        if waves:
+            wave_step(s, p, dt, ad, au)
         if pa != 0:  # the blades cut the rock where they passed
             AX.sweep(s, p, sa, ss, pa, n_el, s[S_PHI])
         c[C_TMEAS] = o[O_TSURF]

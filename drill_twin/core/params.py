@@ -75,6 +75,10 @@ class StringParams:
                          choices=("distributed", "lumped"), live=False)
     elements: int = setting(100, "-", 1, 500, "N: torsional pipe elements of the distributed string (MODEL.md 7.4)",
                             live=False)
+    scheme: str = setting("chain", "", doc="how the distributed string's torsion is integrated: chain = RK4 on "
+                          "the lumped elements; characteristics = the torsional waves carried exactly between the "
+                          "friction nodes (method of characteristics at Courant number 1, MODEL.md 7.7)",
+                          choices=("chain", "characteristics"), live=False)
     output_rate_hz: float = setting(10.0, "Hz", 0.0, 1000.0, "rate of string/joint_states", lo_open=True)
 
 

@@ -39,12 +39,13 @@ N_INPUT = 4  # U_BLOCKV: the block-velocity setpoint [m/s], positive = lowering 
 (P_M, P_J, P_E, P_KR0, P_KRW, P_KRT, P_KT, P_CB, P_CT, P_DELTA, P_R, P_KP, P_CC, P_MUS, P_MUD, P_VST, P_WLAT,
  P_TZ, P_TZR, P_RTJ, P_B0, P_B1, P_B2, P_B3, P_MODE, P_JTD, P_KPI, P_KII, P_TLIM,
  P_FMODEL, P_DV, P_TAU, P_VWP, P_FLUID, P_MUPL, P_TAUY, P_HBN, P_HBK, P_RHOLE, P_LBHA, P_RPIPE, P_DL,
- P_NEL, P_AX, P_BITM, P_TCW, P_TFW, P_WF, P_WREG) = range(49)
-N_PARAM = 49  # P_NEL: pipe elements of the distributed string (0 = lumped); their arrays follow (distributed.py)
+ P_NEL, P_AX, P_BITM, P_TCW, P_TFW, P_WF, P_WREG, P_WAVE) = range(50)
+N_PARAM = 50  # P_NEL: pipe elements of the distributed string (0 = lumped); their arrays follow (distributed.py)
 # P_AX: start of the axial parameter block (axial.py; 0 = no axial string); P_BITM: axial.BIT_SEED | BIT_RGD;
 # P_TCW: a/(2 zeta) [m], torque per N of cutting WOB; P_TFW: mu_b gamma a/2 [m], torque per N of wear-flat
 # contact; P_WF: sigma a l [N], the wear flats' largest contact force; P_WREG: the bit-speed scale [rad/s] of the
-# regularised sign (v_st/R; 0 with the karnopp law: an exact sign, the stick band holds at 0)
+# regularised sign (v_st/R; 0 with the karnopp law: an exact sign, the stick band holds at 0); P_WAVE: start of the
+# characteristics scheme's parameter block (distributed.py; 0 = the chain, string.scheme = chain)
 # P_FMODEL: friction.REGULARISED | KARNOPP; P_DV: stick band [m/s]; P_TAU: hold time [s]; P_VWP: the pipe's
 # weakening speed [m/s]; P_FLUID: rheology.NEWTONIAN | BINGHAM | HERSCHEL_BULKLEY with plastic viscosity (or K)
 # [Pa s^n], yield stress [Pa], HB exponent n; P_RHOLE: hole radius [m]; P_LBHA: collar length [m]; P_RPIPE: pipe

@@ -167,6 +167,8 @@ class Simulator:
         tz, friction = self._checked_loads(cfg, float(self._cmd[R.U_WOB]))
         p = R.pack(self._eq, cfg, tz)
         self._p = p if self._el is None else D.pack(p, self._el, friction)
+        if self._el is not None and cfg.string.scheme == "characteristics":
+            self._p = D.pack_waves(self._p, cfg)
         self._ax = None
         if AXS.axial_on(cfg):
             self._ax = AXS.axial_elements(cfg, self._el.depth_m, self._el.length_m)
@@ -228,8 +230,8 @@ class Simulator:
             monitor.mark_change(self.t_s)
             self._marked = self._target.copy()
         self._cfg, self._monitor = cfg, monitor
-        if self._p.shape != old_layout:
-            self.reset()
+        if self._p.shape != old_layout or (self._waves and self._s.shape[0] != self._wave_state_end):
+            self.reset()  # (the characteristics scheme's cells follow the pipe's length)
 
     def update(self, **dotted: object) -> None:
         """``sim.update(**{"bit.wob_n": 3e4})``: apply dotted-key changes atomically (validated)."""
@@ -328,7 +330,9 @@ class Simulator:
         if mode == "steady":
             from .steady import steady_state
 
-            s = steady_state(self._p, self._cmd, s)
+            s = steady_state(D.chain_params(self._p) if self._waves else self._p, self._cmd, s)
+        if self._waves:
+            s = np.concatenate((s, D.waves_from_chain(s, self._p)))
         if self._ax is not None:
             s = np.concatenate((s, AXS.static_state(self._cfg, self._ax, float(self._cmd[R.U_WOB]),
                                                     float(s[R.S_PHI]), off_bottom=mode == "off_bottom")))
@@ -452,14 +456,26 @@ class Simulator:
         if friction.shape[0]:
             D.element_friction(self._s, self._p, friction)
         nt = self._n_torsional
-        axial, drilling, tension = self._s[nt:].copy(), np.zeros(0), np.zeros(0)
+        axial, drilling, tension = np.zeros(0), np.zeros(0), np.zeros(0)
         if self._ax is not None:
+            axial = self._s[nt:].copy()
             drilling = AXS.drilling_values(axial, self._ax.mass_kg.shape[0], self._cfg.pipe.length_m,
                                            self._bottom0_z, self._rop_m_s(), float(self._o[R.O_WOB]))
             tension = AXS.element_tensions_n(axial, self._ax)
         return Snapshot(self.t_s, self._s[:nt].copy(), self._o.copy(), self._cmd.copy(), float(self._p[R.P_TZ]),
                         self._fault, self._target.copy(), friction, self._c[DC.N_CTL_PARAM:].copy(),
                         axial, drilling, tension)
+
+    @property
+    def _waves(self) -> bool:
+        """The characteristics scheme (string.scheme): its block follows the 9 + 2N torsional entries."""
+        return self._p[R.P_WAVE] != 0.0
+
+    @property
+    def _wave_state_end(self) -> int:
+        """Length of the kernel state under the characteristics scheme (its cells follow the pipe's length)."""
+        n = int(self._p[R.P_NEL])
+        return self._n_torsional + D.wave_state_size(n, int(self._p[int(self._p[R.P_WAVE]) + 1]))
 
     @property
     def _n_torsional(self) -> int:
@@ -473,7 +489,9 @@ class Simulator:
         ``axial`` the axial block (as Snapshot.axial; kept when not given); for tests and re-simulation."""
         state = np.asarray(state, dtype=float)
         nt = self._n_torsional
-        if state.shape == (nt,) and self._s.shape[0] > nt:
+        if state.shape == (nt,) and self._waves and np.isfinite(state).all():
+            state = np.concatenate((state, D.waves_from_chain(state, self._p)))  # the lines from the elements
+        elif state.shape == (nt,) and self._s.shape[0] > nt:
             tail = self._s[nt:] if axial is None else np.asarray(axial, dtype=float)
             if tail.shape != (self._s.shape[0] - nt,):
                 raise ParameterError("axial", axial, f"{self._s.shape[0] - nt} finite values")

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .distributed import string_elements
+from .distributed import pipe_impedance, string_elements
 from .equivalent import Equivalent, equivalent
 from .errors import ParameterError
 from .params import Config
@@ -49,9 +49,12 @@ def check_step_stability(cfg: Config, torque_loss_n_m: float | None = None, eq: 
     else:
         _reject(cfg, 1.0 / c.stick_time_s, f"the stick band's hold (contact.stick_time_s = {c.stick_time_s:g} s)",
                 RK4_REAL_LIMIT)
+    waves = cfg.string.model == "distributed" and cfg.string.scheme == "characteristics"
     if elements is None and cfg.string.model == "distributed":
         elements = string_elements(cfg)
-    if elements is None:
+    if waves:  # no element is integrated by RK4: the nodes are solved exactly (MODEL.md 7.7); the drive and the
+        k_top = 0.0  # BHA see the pipe's impedance, a damping rate Z/J (below)
+    elif elements is None:
         if torque_loss_n_m is not None and torque_loss_n_m > 0.0:
             slope = torque_loss_n_m * cfg.pipe.static_friction_ratio * eq.r_tj / cfg.pipe.weakening_speed_m_s
             _reject(cfg, slope / eq.J, f"the pipe-friction ramp of T_z = {torque_loss_n_m:.0f} N m", RK4_REAL_LIMIT)
@@ -60,7 +63,7 @@ def check_step_stability(cfg: Config, torque_loss_n_m: float | None = None, eq: 
         _check_elements(cfg, eq, elements, friction_n_m)
         k_top = float(elements.stiffness_n_m_rad[0])
     if d.mode != "speed":  # the drive rotor on the top spring, and (pi) the controller's gains
-        rate = math.sqrt(k_top / d.inertia_kg_m2)
+        rate = math.sqrt(k_top / d.inertia_kg_m2) + (pipe_impedance(cfg) / d.inertia_kg_m2 if waves else 0.0)
         if d.mode == "pi":
             rate += d.pi_kp_n_m_s_rad / d.inertia_kg_m2 + math.sqrt(d.pi_ki_n_m_rad / d.inertia_kg_m2)
         _reject(cfg, rate, f"the top drive (drive.inertia_kg_m2 = {d.inertia_kg_m2:g} kg*m^2"

@@ -6,6 +6,8 @@ geometry, the buckling WOB (:mod:`.equivalent`), the output period (:mod:`.deriv
 """
 from __future__ import annotations
 
+import math
+
 from .derived import steps_per_sample
 from .equivalent import critical_wob_n
 from .errors import ParameterError
@@ -62,6 +64,19 @@ def validate(cfg: Config) -> Config:
              "'wob' with string.model = lumped", "the axial string is the distributed string's (MODEL.md 9)")
     _require(h.mode == "wob" or cfg.bit.model == "rgd", "bit.model", cfg.bit.model,
              f"'rgd' with hoist.mode = {h.mode}", "Eq. 14 has no depth of cut: the bit could not drill")
+    if cfg.string.scheme == "characteristics":
+        why = "the characteristics scheme carries the torsional waves between true-stick friction nodes (MODEL.md 7.7)"
+        _require(cfg.string.model == "distributed", "string.scheme", cfg.string.scheme,
+                 "'chain' with string.model = lumped", why)
+        _require(c.friction_model == "karnopp", "contact.friction_model", c.friction_model,
+                 "'karnopp' with string.scheme = characteristics", why)
+        _require(h.mode == "wob", "hoist.mode", h.mode, "'wob' with string.scheme = characteristics",
+                 "the axial string runs on the chain so far (MODEL.md 9)")
+        half = 0.5 * p.length_m / cfg.string.elements
+        wave = math.sqrt(p.shear_modulus_pa / p.density_kg_m3) * cfg.sim.dt_s
+        _require(half >= wave, "string.elements", cfg.string.elements,
+                 f"<= {int(p.length_m / (2.0 * wave))} with string.scheme = characteristics at sim.dt_s = "
+                 f"{cfg.sim.dt_s:g} s", "half an element must be at least one step of wave travel")
     check_step_stability(cfg)
     return cfg
 
