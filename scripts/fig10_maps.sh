@@ -22,7 +22,8 @@ fi
 mkdir -p docs/maps docs/figures
 run() { local tag=$1; shift; echo "== fig10$tag ($model, $init)"; "$dt" sweep "${common[@]}" "$@" \
           --out "docs/maps/fig10${tag}_${name}.csv" --plot "docs/figures/fig10${tag}_${name}.png"; }
-run a --x rotary_speed_rpm=20:200:10 --y pipe.length_m=2000:6000:500
+# (a) from the shipped casing shoe (2500 m) down: a bit above the shoe is refused (well.casing_shoe_md_m <= pipe.length_m)
+run a --x rotary_speed_rpm=20:200:10 --y pipe.length_m=2500:6000:500
 run b --x rotary_speed_rpm=20:200:10 --y pipe.friction_open_hole=0.15:0.5:0.05
 run c --x rotary_speed_rpm=20:200:10 --y bit.b0_m=0.005:0.04:0.005
 run d --x rotary_speed_rpm=20:200:10 --y bit.wob_n=10000:160000:10000
