@@ -233,6 +233,30 @@ def rhs(s, u, p, ds, o):
     t_top = p[ok] * (s[R.S_TD] - s[th0])
     t_above = t_top
     friction = 0.0
+    if karnopp and int(p[R.P_FLUID]) == NEWTONIAN:  # the default: element_resist's arithmetic, term for term (bit
+        # for bit), with the per-call constants read once (the stores to ds would make numba reload them)
+        rtj, band, rho_s, vwp, tau = p[R.P_RTJ], p[R.P_DV], p[R.P_TZR], p[R.P_VWP], p[R.P_TAU]
+        wband = band / rtj
+        for i in range(n):
+            below = s[th0 + i + 1] if i < n - 1 else s[R.S_PHI]
+            t_below = p[ok + i + 1] * (s[th0 + i] - below)
+            w = s[w0 + i]
+            ds[th0 + i] = w
+            c, tf, j = p[oc + i], p[ot + i], p[oj + i]
+            v = w * rtj
+            fluid = c * w
+            if abs(v) < band:
+                r = hold(t_above - t_below + j * w / tau, rho_s * tf + abs(c * wband))
+                f = hold(r - fluid, rho_s * tf)
+            else:
+                f = tf * sliding(v, rho_s, 1.0, vwp)
+                r = fluid + f
+            ds[w0 + i] = (t_above - t_below - r) / j
+            friction += f
+            t_above = t_below
+        R.drive_rhs(s, u, p, t_top, ds, o)
+        o[R.O_TZ] = friction
+        return
     for i in range(n):
         below = s[th0 + i + 1] if i < n - 1 else s[R.S_PHI]
         t_below = p[ok + i + 1] * (s[th0 + i] - below)
