@@ -313,8 +313,8 @@ class RealTimeLoop:
                 prev_wake, deadline = wake, wake
                 time.sleep(0)  # hand over the GIL (and the engine's lock) to a waiting thread, no pause
                 continue
-            if self.saturated:  # behind real_time_factor: as much as one tick may do, then yield, re-anchored
-                deadline, prev_wake = self._saturated_tick(period, prev_wake)
+            if self.saturated:  # behind real_time_factor: as much as one tick may do, then yield
+                deadline, prev_wake = self._saturated_tick(period, prev_wake, deadline)
                 continue
             if deadline - self._clock() >= self.min_sleep_s:  # shorter sleeps overshoot: run the slot early
                 self._sleep_until(deadline)
@@ -346,11 +346,15 @@ class RealTimeLoop:
             elif now > deadline:
                 st.overruns += 1
 
-    def _saturated_tick(self, period: float, prev_wake: float | None) -> tuple[float, float]:
-        """One tick of a saturated loop: the most slots that fit in max_tick_s; returns (deadline, wake)."""
+    def _saturated_tick(self, period: float, prev_wake: float | None, deadline: float) -> tuple[float, float]:
+        """One tick of a saturated loop: the slots due by now, at most what fits in max_tick_s; returns (deadline,
+        wake). Never ahead of real_time_factor: merged slots cost less than published ones (one publish for many),
+        so a saturated loop that did not wait for its schedule ran at 2-4x the factor asked for."""
         st = self.stats
-        slots = self._max_slots()
+        if deadline - self._clock() >= self.min_sleep_s:
+            self._sleep_until(deadline)
         wake = self._clock()
+        slots = max(1, min(self._max_slots(), 1 + int((wake - deadline) // period)))
         sim_s = self._call(slots)
         now = self._clock()
         st.add(None if prev_wake is None else wake - prev_wake, 0.0, sim_s, now - wake)
@@ -359,7 +363,13 @@ class RealTimeLoop:
         if self._sustained_cost_s() < 0.8 * period:  # it fits again, with a margin
             self._set_saturated(False)
         time.sleep(self.yield_s)
-        return self._clock(), wake
+        deadline += slots * period
+        lag = self._clock() - deadline
+        if lag > self.max_catchup_s:  # far behind: drop the backlog, re-anchor at now
+            st.slips += 1
+            st.slipped_s += lag
+            deadline += lag
+        return deadline, wake
 
 
 @dataclass(frozen=True)

@@ -492,6 +492,28 @@ def test_loop_publishes_every_slot_within_the_tolerance():
     assert abs(len(calls) * 0.01 - 0.5) < 0.05
 
 
+def test_a_saturated_loop_does_not_run_ahead_of_its_factor():
+    """A tick whose cost is mostly its publish (12 ms for one 10-ms slot, 0.5 ms per merged slot) saturates the loop.
+    Merged slots are cheap, so a saturated loop that stopped keeping to its schedule ran at several times the factor
+    asked for (bench_sim_node: 73-186x at 50 and 60 asked). It must stay at or below it."""
+    calls = []
+
+    def tick(slots):
+        calls.append(slots)
+        time.sleep(0.012 + 0.0005 * slots)
+        return slots * 0.01
+
+    loop = RealTimeLoop(tick, lambda: 0.01, real_time_factor=1.0)
+    t0 = time.monotonic()
+    loop.start()
+    time.sleep(2.0)
+    loop.stop()
+    wall = time.monotonic() - t0
+    simulated = sum(calls) * 0.01
+    assert max(calls) > 1  # it merged slots: it could not publish every one
+    assert simulated <= 1.05 * wall + 0.05, (simulated, wall)  # a late sleep only lowers it
+
+
 def test_loop_as_fast_as_possible():
     calls = []
     loop = RealTimeLoop(lambda slots: calls.append(slots) or 0.01, lambda: 0.01, real_time_factor=0.0)
