@@ -62,20 +62,25 @@ def in_loop(rpm: float, wob: float, duration: float, extra: dict) -> dict:
     return m
 
 
-def emulated_node(rpm: float, wob: float, duration: float, method: str) -> dict:
+def emulated_node(rpm: float, wob: float, duration: float, method: str, on_s: float | None = None,
+                  every_s: float = 0.0) -> dict:
     """The node's loop without DDS and without a clock: the same Controller fed each 10-ms sample of the twin, its
-    setpoint applied from the next slot on (what the node does when the machine keeps real time)."""
+    setpoint applied from the next slot on (what the node does when the machine keeps real time). The controller
+    acts from ``on_s`` (default: when drilling begins); with ``every_s`` the result also holds the classifier's
+    severity every ``every_s`` s ("trace": [(t, severity), ...])."""
     from drill_twin.core.drive_control import Controller
     from drill_twin.core.simulator import procedure_end_s
 
     cfg = load_config(overrides={"drive.rotary_speed_rpm": rpm, "bit.wob_n": wob})
     sim, ctrl = Simulator(cfg), Controller(cfg, method)
     omega, slot = rpm * math.pi / 30.0, int(round(0.01 / cfg.sim.dt_s))
-    on = procedure_end_s(cfg.sim)
-    rows = []
+    on = procedure_end_s(cfg.sim) if on_s is None else on_s
+    rows, trace = [], []
     while sim.t_s < duration - 1e-9:
         sim.step(slot)
         snap = sim.snapshot()
+        if every_s and round(sim.t_s / cfg.sim.dt_s) % int(round(every_s / cfg.sim.dt_s)) == 0:
+            trace.append((round(sim.t_s, 3), sim.vibration()["severity"]))
         rows.append((sim.t_s, snap["w_rad_s"], snap["w_td_rad_s"], snap["surface_torque_n_m"],
                      snap["motor_torque_n_m"]))
         if sim.t_s >= on - 1e-9:
@@ -84,7 +89,7 @@ def emulated_node(rpm: float, wob: float, duration: float, method: str) -> dict:
     a = np.array(rows)
     k = a[:, 0] >= a[-1, 0] - WINDOW_S + 1e-9
     m = window_metrics(a[k, 0], a[k, 1], a[k, 2], a[k, 3], a[k, 4], omega, sim.vibration())
-    m.update(drive=f"pi+{method} (node's loop)", where="emulated 100 Hz, one slot late, no DDS")
+    m.update(drive=f"pi+{method} (node's loop)", where="emulated 100 Hz, one slot late, no DDS", trace=trace)
     return m
 
 
@@ -229,7 +234,16 @@ def main() -> int:
     ap.add_argument("--no-realtime", action="store_true", help="with --ros: only the emulated 100-Hz loop")
     ap.add_argument("--domain-id", type=int, default=93)
     ap.add_argument("--json", default="")
+    ap.add_argument("--switch-on", type=float, nargs="+", metavar="S",
+                    help="only this: 40 rpm / 20 kN with soft-speed switched on at each S s (the node's loop), its "
+                         "severity every 30 s to --duration; and without a controller")
     args = ap.parse_args()
+    if args.switch_on:
+        for on in [*args.switch_on, math.inf]:
+            m = emulated_node(40.0, 20e3, args.duration, "softspeed", on_s=on, every_s=30.0)
+            label = f"soft-speed from {on:g} s" if math.isfinite(on) else "no controller"
+            print(f"{label:24s} " + "  ".join(f"{t:.0f} s: {v:.2f}" for t, v in m["trace"]), flush=True)
+        return 0
     cases = [tuple(float(v) for v in c.split(":")) for c in args.cases.split(",") if c]
     print("| case | drive | severity | stuck | regime | bit speed [rad/s] | T_surf amplitude [kN·m] | "
           "mean rpm error | T_surf peak [kN·m] | motor peak [kN·m] |")
