@@ -76,8 +76,8 @@
       rotary_speed_rpm: 150.0  # rotary-speed setpoint (Table 1); a finite value in [0, 400] rpm
       torque_n_m: 0.0  # top-drive torque setpoint (torque mode); a finite value in [-200000, 200000] N*m
       inertia_kg_m2: 1500.0  # J_td: motors + gearbox + quill referred to the quill (torque/pi modes; MODEL.md 3.8); a finite value in (0, 100000] kg*m^2
-      pi_kp_n_m_s_rad: 15000.0  # PI proportional gain (stiff: K_p/J_td = 10 rad/s speed-loop bandwidth, MODEL.md 3.8); a finite value in [0, 1e+07] N*m*s/rad
-      pi_ki_n_m_rad: 30000.0  # PI integral gain (zero at K_i/K_p = 2 rad/s); a finite value in [0, 1e+07] N*m/rad
+      pi_kp_n_m_s_rad: 25500.0  # PI proportional gain (stiff: 50 Z, as Simulator4nDOF's stiff PI; K_p/J_td = 17 rad/s bandwidth, MODEL.md 3.8); a finite value in [0, 1e+07] N*m*s/rad
+      pi_ki_n_m_rad: 7500.0  # PI integral gain (5 J_td, as Simulator4nDOF's stiff PI: zero at K_i/K_p = 0.29 rad/s, MODEL.md 3.8); a finite value in [0, 1e+07] N*m/rad
       torque_limit_n_m: 60000.0  # motor torque limit at the quill (pi mode); a finite value in (0, 1e+06] N*m
       torque_rate_limit_n_m_s: 100000.0  # motor torque slew limit (pi mode); 0 = none; a finite value in [0, 1e+08] N*m/s
       max_rotary_speed_rpm: 300.0  # largest accepted speed setpoint; a finite value in (0, 1000] rpm

@@ -175,9 +175,10 @@ class DriveParams:
     torque_n_m: float = setting(0.0, "N*m", -2e5, 2e5, "top-drive torque setpoint (torque mode)")
     inertia_kg_m2: float = setting(1500.0, "kg*m^2", 0.0, 1e5, "J_td: motors + gearbox + quill referred to the "
                                    "quill (torque/pi modes; MODEL.md 3.8)", lo_open=True)
-    pi_kp_n_m_s_rad: float = setting(15000.0, "N*m*s/rad", 0.0, 1e7, "PI proportional gain (stiff: K_p/J_td = "
-                                     "10 rad/s speed-loop bandwidth, MODEL.md 3.8)")
-    pi_ki_n_m_rad: float = setting(30000.0, "N*m/rad", 0.0, 1e7, "PI integral gain (zero at K_i/K_p = 2 rad/s)")
+    pi_kp_n_m_s_rad: float = setting(25500.0, "N*m*s/rad", 0.0, 1e7, "PI proportional gain (stiff: 50 Z, as "
+                                     "Simulator4nDOF's stiff PI; K_p/J_td = 17 rad/s bandwidth, MODEL.md 3.8)")
+    pi_ki_n_m_rad: float = setting(7500.0, "N*m/rad", 0.0, 1e7, "PI integral gain (5 J_td, as Simulator4nDOF's "
+                                   "stiff PI: zero at K_i/K_p = 0.29 rad/s, MODEL.md 3.8)")
     torque_limit_n_m: float = setting(60000.0, "N*m", 0.0, 1e6, "motor torque limit at the quill (pi mode)",
                                       lo_open=True)
     torque_rate_limit_n_m_s: float = setting(100000.0, "N*m/s", 0.0, 1e8, "motor torque slew limit (pi mode); "

@@ -79,21 +79,29 @@ def test_digital_pi_respects_its_torque_rate_limit():
     assert np.abs(outs[:, R.O_TMOTOR]).max() <= cfg.drive.torque_limit_n_m
 
 
-def run_case(**dotted) -> dict:
+def run_case(marks_s=(60.0,), **dotted) -> list[dict]:
+    """The 65-degree well at 40 rpm / 20 kN from the off_bottom start: the classifier at each mark [s]."""
     cfg = load_config(overrides={"drive.rotary_speed_rpm": 40.0, "bit.wob_n": 20e3, **dotted})
     sim = Simulator(cfg)
-    sim.step(int(round(60.0 / cfg.sim.dt_s)))
-    return sim.vibration()
+    out = []
+    for mark in marks_s:
+        sim.step(int(round(mark / cfg.sim.dt_s)) - int(round(sim.t_s / cfg.sim.dt_s)))
+        out.append(sim.vibration())
+    return out
 
 
-def test_in_loop_softspeed_halves_the_stick_slip_of_the_65_degree_well_at_40_rpm():
-    stiff = run_case()
-    soft = run_case(**{"drive.controller": "softspeed"})
-    # the true-stick law (issue 17) counts the bit held (<= 0.01 rad/s): 0.12 of the window measured with the
-    # stiff drive after the merge (the creeping law counted 0.32 below 0.5 rad/s)
-    assert stiff["regime"] == "stick_slip" and stiff["stuck_fraction"] > 0.05
-    assert soft["stuck_fraction"] == 0.0 and soft["regime"] == "normal"
-    assert soft["severity"] < 0.5 * stiff["severity"]
+def test_in_loop_softspeed_halves_the_stick_slip_of_the_65_degree_well_at_40_rpm_and_keeps_it_down():
+    """Issue 19 item 4, over a drilling-length run: on the shipped PI drive the soft-speed loop settles within
+    2.5 min and holds. (On the former drive tuning, K_i = 30000, the 4th torsional mode grew back from 150 s on and
+    the string was in stick-slip again at 240 s: RESULTS.md "Over a longer run".)"""
+    marks = (150.0, 240.0)
+    stiff = run_case(marks)
+    soft = run_case(marks, **{"drive.controller": "softspeed"})
+    # the true-stick law (issue 17) counts the bit held (<= 0.01 rad/s)
+    for a, b in zip(stiff, soft):
+        assert a["regime"] == "stick_slip" and a["stuck_fraction"] > 0.05
+        assert b["stuck_fraction"] == 0.0 and b["regime"] == "normal", b
+        assert b["severity"] < 0.5 * a["severity"]
 
 
 def test_controller_settings_are_validated():

@@ -179,22 +179,22 @@ def _first_torsional_period_s(cfg, j_bha: float) -> float:
 
 def test_stick_slip_period_against_the_first_torsional_period():
     """The shipped 65-degree well at 40 rpm from rest: the bit sticks (speed <= 1e-6 rad/s) and slips. The period
-    of the bit speed's oscillation (its spectral peak over 20-60 s) against the string's first torsional period is
+    of the bit speed's oscillation (its spectral peak over 40-100 s) against the string's first torsional period is
     printed for the record (MODEL.md 7.5): field data put the stick-slip period above the natural one; this model's
     is close to it (short stick phases), and the test pins it between 0.8 and 3 natural periods."""
     cfg = load_config(overrides={"sim.initial_state": "rest", "drive.rotary_speed_rpm": 40.0})
     sim = Simulator(cfg)
     t, w = [], []
-    for _ in range(6000):  # 60 s in 10-ms samples
+    for _ in range(10000):  # 100 s in 10-ms samples (the shipped PI drive's start holds the bit from ~60 s on)
         assert sim.step(10).ok
         t.append(sim.t_s)
         w.append(sim.snapshot()["w_rad_s"])
     t, w = np.array(t), np.array(w)
-    assert (np.abs(w[t > 20.0]) <= 1e-6).any(), "the bit must stick"
-    late = w[t > 20.0] - w[t > 20.0].mean()
+    assert (np.abs(w[t > 40.0]) <= 1e-6).any(), "the bit must stick"
+    late = w[t > 40.0] - w[t > 40.0].mean()
     spectrum = np.abs(np.fft.rfft(late * np.hanning(late.size)))
     freq = np.fft.rfftfreq(late.size, 0.01)
-    band = freq > 0.05  # above the drift of a 40-s record
+    band = freq > 0.05  # above the drift of a 60-s record
     period = 1.0 / freq[band][np.argmax(spectrum[band])]
     natural = _first_torsional_period_s(cfg, sim.equivalent.J)
     print(f"stick-slip period {period:.2f} s, first torsional period {natural:.2f} s, ratio {period / natural:.2f}")
