@@ -36,7 +36,7 @@ from ros_helpers import Collector, RosHarness, wait_until  # noqa: E402
 #: at twice real time shows the controller curing the stick-slip the start sets up.
 CASE = {"drive.rotary_speed_rpm": 40.0, "bit.wob_n": 20e3, "sim.spinup_s": 5.0, "sim.off_bottom_s": 2.0,
         "sim.wob_ramp_s": 5.0}
-TWIN_S = 70.0  # twin seconds of the closed-loop run
+TWIN_S = 160.0  # twin seconds of the closed-loop run: soft-speed settles in 1.5-2.5 min (RESULTS.md)
 DRILLING_S = 12.0  # the end of CASE's start: the in-loop controller is switched on then
 RTF = 2.0
 
@@ -117,12 +117,10 @@ def test_the_controller_node_closes_the_loop_over_the_topics(ros):
         context = (f"twin: {loop.ticks} ticks, {loop.skipped_slots} skipped slots, {loop.overruns} overruns; "
                    f"controller: {st['commands']} commands, processing p99 {st['processing_p99_ms']} ms; got {got}; "
                    f"in-loop stiff {stiff['severity']:.3f}, softspeed {soft['severity']:.3f}")
-        # What this test asserts is the loop itself: the controller closes it over the topics, the twin applies
-        # its setpoints. Whether the loop removes the stick-slip is NOT asserted: it is not achieved over DDS. On
-        # the quiet machine two runs of this case gave severity 0.58 (torsional oscillation) and 1.22 (stick-slip,
-        # stuck 0.015) against 0.42 in-loop, and under a busy loop per core 0.78-1.34 whatever the priorities of
-        # the twin's executor and the controller (docs/RESULTS.md "Over ROS"; benchmarks/bench_stickslip.py --ros
-        # measures it).
+        # The loop itself (the controller closes it over the topics, the twin applies its setpoints), and what it
+        # does: on the shipped drive (MODEL.md 3.8) it removes the stick-slip as in-loop (160 s: 0.36, normal;
+        # bench_stickslip.py --ros over 240 s in real time: 0.346 against 0.345 in the node's loop offline). On the
+        # former drive tuning the 4th torsional mode grew back and runs over ROS gave 0.58-1.34 (RESULTS.md).
         print(f"over ROS: severity {got['stick_slip_severity']}, stick time {got['stick_time_fraction']}, regime "
               f"{got['regime']}; " + context)
         assert got["drive"] == "pi", context  # the twin's own drive; the controller acts through its setpoint
@@ -130,6 +128,10 @@ def test_the_controller_node_closes_the_loop_over_the_topics(ros):
         assert abs(twin.engine.targets[0] - 40.0 * math.pi / 30.0) > 1e-3, context  # and the twin applies it
         assert all(math.isfinite(float(got[k])) for k in ("stick_slip_severity", "stick_time_fraction")), context
         assert st["method"] == "softspeed" and st["period_source"] == "first torsional mode"
+        assert soft["regime"] == "normal" and soft["severity"] < 0.5 * stiff["severity"], context
+        assert got["regime"] == "normal", context  # over the topics as in-loop: the stick-slip is gone
+        assert float(got["stick_slip_severity"]) < 0.5 * stiff["severity"], context
+        assert float(got["stick_time_fraction"]) == 0.0, context
 
     finally:
         if proc.poll() is None:
