@@ -121,6 +121,14 @@ def test_well_and_string_markers_in_frame_well(ros):
         assert shoe.type == Marker.SPHERE and shoe.pose.position.z == pytest.approx(-2500.0)  # still vertical
         assert ms[("casing_shoe", 1)].text == "casing shoe 2500 m MD"
         # the string at the string rate, coloured by each element's speed, with the same stamps as the profile
+        sent_strings: list[int] = []
+        views_publish = twin._views._string_pub.publish
+
+        def tap(msg) -> None:
+            sent_strings.append(_stamp_ns(msg.markers[0]))
+            views_publish(msg)
+
+        twin._views._string_pub.publish = tap
         strings = Collector(ros.probe, MarkerArray, "string/markers", 100)
         prof = Collector(ros.probe, C.STRING_TOPIC[1], C.STRING_TOPIC[0], 100)
         wrench = Collector(ros.probe, C.STATE_TOPICS[3][1], "contact/wrench", 2000)
@@ -160,8 +168,16 @@ def test_well_and_string_markers_in_frame_well(ros):
                 assert arrow.action == Marker.DELETE
             checked += 1
         assert checked >= 3
-        stamps = [_stamp_ns(a.markers[0]) for a in strings.msgs()]
-        assert all(b - a == 100_000_000 for a, b in zip(stamps, stamps[1:]))  # 10 Hz in twin time
+        # 10 Hz in twin time, judged on what the twin published (tapped at its publish call): every stamp on the
+        # 100-ms grid, consecutive except where the loop merged slots (a tick late by more than the publish
+        # tolerance runs several slots' physics and publishes once: a string sample inside it is not sent); what
+        # the probe received is a subset (its queue may drop samples when this process stalls)
+        sent = list(sent_strings)
+        assert len(sent) >= 3 and all((s - sent[0]) % 100_000_000 == 0 for s in sent), sent[:5]
+        missing = sum((b - a) // 100_000_000 - 1 for a, b in zip(sent, sent[1:]))
+        assert all(b > a for a, b in zip(sent, sent[1:])) and missing <= twin.loop.stats.skipped_slots, \
+            (missing, twin.loop.stats.skipped_slots)
+        assert {_stamp_ns(a.markers[0]) for a in strings.msgs()} <= set(sent)
         # tf2: the PyPI wheels have none, and the twin says so once at INFO (a full install publishes the transform)
         try:
             import tf2_ros  # noqa: F401
