@@ -126,26 +126,33 @@ def element_fluid(w, c, p):
 
 
 @njit(inline="always")
+def karnopp_resist(w, m_ext, j, tf, fluid, edge, rtj, band, rho_s, vwp, tau):
+    """(resisting torque, its friction part) [N m] of the Karnopp law on a pipe element turning at ``w`` [rad/s]
+    under the spring torque ``m_ext`` [N m], with inertia ``j``, dynamic friction torque ``tf``, the mud's torque
+    ``fluid`` at ``w`` and ``edge`` = |the mud's torque at the band's edge|: inside the stick band the element is
+    held (its speed relaxes to 0 with ``tau``) up to the static capacity rho_s T_i plus ``edge`` (the yield torque);
+    outside it slides."""
+    v = w * rtj
+    if abs(v) < band:
+        r = hold(m_ext + j * w / tau, rho_s * tf + edge)
+        return r, hold(r - fluid, rho_s * tf)  # the friction's share; the mud carries the rest
+    f = tf * sliding(v, rho_s, 1.0, vwp)
+    return fluid + f, f
+
+
+@njit(inline="always")
 def element_resist(w, m_ext, j, tf, c, p):
     """(resisting torque, its friction part) [N m] of a pipe element turning at ``w`` [rad/s] under the spring
-    torque ``m_ext`` [N m], with inertia ``j``, dynamic friction torque ``tf`` and damping ``c`` (module docstring).
-
-    Karnopp: inside the stick band the element is held (its speed relaxes to 0 with P_TAU) up to the static
-    capacity rho_s T_i plus the fluid's torque at the band's edge (its yield torque); outside it slides."""
+    torque ``m_ext`` [N m], with inertia ``j``, dynamic friction torque ``tf`` and damping ``c`` (module docstring):
+    the regularised law, or :func:`karnopp_resist`."""
     rtj = p[R.P_RTJ]
-    v = w * rtj
     if int(p[R.P_FMODEL]) != KARNOPP:
         fluid = element_fluid(w, c, p)
-        f = tf * stribeck(v, p[R.P_TZR], 1.0, p[R.P_VWP])
+        f = tf * stribeck(w * rtj, p[R.P_TZR], 1.0, p[R.P_VWP])
         return fluid + f, f
     band = p[R.P_DV]
-    fluid = element_fluid(w, c, p)
-    if abs(v) < band:
-        cap = p[R.P_TZR] * tf + abs(element_fluid(band / rtj, c, p))
-        r = hold(m_ext + j * w / p[R.P_TAU], cap)
-        return r, hold(r - fluid, p[R.P_TZR] * tf)  # the friction's share; the mud carries the rest
-    f = tf * sliding(v, p[R.P_TZR], 1.0, p[R.P_VWP])
-    return fluid + f, f
+    return karnopp_resist(w, m_ext, j, tf, element_fluid(w, c, p), abs(element_fluid(band / rtj, c, p)), rtj, band,
+                          p[R.P_TZR], p[R.P_VWP], p[R.P_TAU])
 
 
 @njit
@@ -233,41 +240,27 @@ def rhs(s, u, p, ds, o):
     t_top = p[ok] * (s[R.S_TD] - s[th0])
     t_above = t_top
     friction = 0.0
-    if karnopp and int(p[R.P_FLUID]) == NEWTONIAN:  # the default: element_resist's arithmetic, term for term (bit
-        # for bit), with the per-call constants read once (the stores to ds would make numba reload them)
-        rtj, band, rho_s, vwp, tau = p[R.P_RTJ], p[R.P_DV], p[R.P_TZR], p[R.P_VWP], p[R.P_TAU]
-        wband = band / rtj
-        for i in range(n):
-            below = s[th0 + i + 1] if i < n - 1 else s[R.S_PHI]
-            t_below = p[ok + i + 1] * (s[th0 + i] - below)
-            w = s[w0 + i]
-            ds[th0 + i] = w
-            c, tf, j = p[oc + i], p[ot + i], p[oj + i]
-            v = w * rtj
-            fluid = c * w
-            if abs(v) < band:
-                r = hold(t_above - t_below + j * w / tau, rho_s * tf + abs(c * wband))
-                f = hold(r - fluid, rho_s * tf)
-            else:
-                f = tf * sliding(v, rho_s, 1.0, vwp)
-                r = fluid + f
-            ds[w0 + i] = (t_above - t_below - r) / j
-            friction += f
-            t_above = t_below
-        R.drive_rhs(s, u, p, t_top, ds, o)
-        o[R.O_TZ] = friction
-        return
+    # the per-call constants read once (the stores to ds would make numba reload them from p every element)
+    rtj, band, rho_s, vwp, tau = p[R.P_RTJ], p[R.P_DV], p[R.P_TZR], p[R.P_VWP], p[R.P_TAU]
+    newtonian = int(p[R.P_FLUID]) == NEWTONIAN
+    wband = band / rtj
+    edge_rheology = 0.0 if newtonian else abs(element_fluid(wband, 0.0, p))  # (no c in a non-Newtonian torque)
     for i in range(n):
         below = s[th0 + i + 1] if i < n - 1 else s[R.S_PHI]
         t_below = p[ok + i + 1] * (s[th0 + i] - below)
         w = s[w0 + i]
         ds[th0 + i] = w
+        c, tf, j = p[oc + i], p[ot + i], p[oj + i]
         if karnopp:
-            r, f = element_resist(w, t_above - t_below, p[oj + i], p[ot + i], p[oc + i], p)
-            ds[w0 + i] = (t_above - t_below - r) / p[oj + i]
+            if newtonian:
+                r, f = karnopp_resist(w, t_above - t_below, j, tf, c * w, abs(c * wband), rtj, band, rho_s, vwp, tau)
+            else:
+                r, f = karnopp_resist(w, t_above - t_below, j, tf, element_fluid(w, c, p), edge_rheology, rtj, band,
+                                      rho_s, vwp, tau)
+            ds[w0 + i] = (t_above - t_below - r) / j
         else:  # the regularised law, term by term as it always was (older logs re-simulate bit for bit)
-            f = p[ot + i] * stribeck(w * p[R.P_RTJ], p[R.P_TZR], 1.0, p[R.P_VWP])
-            ds[w0 + i] = (t_above - t_below - element_fluid(w, p[oc + i], p) - f) / p[oj + i]
+            f = tf * stribeck(w * rtj, rho_s, 1.0, vwp)
+            ds[w0 + i] = (t_above - t_below - element_fluid(w, c, p) - f) / j
         friction += f
         t_above = t_below
     R.drive_rhs(s, u, p, t_top, ds, o)
@@ -502,7 +495,7 @@ def wave_step(s, p, dt, ad, au):
     s[sw + WS_TZ] = total
 
 
-__all__ = ["P_EL", "StringElements", "element_fluid", "element_friction", "element_resist", "offsets", "pack",
+__all__ = ["P_EL", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
            "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves", "pipe_impedance",
            "rhs_wave", "wave_arrivals", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
            "spring_torques", "state_size", "string_elements"]
