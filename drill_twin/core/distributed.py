@@ -31,6 +31,7 @@ from . import axial as AX
 from . import rotor as R
 from ._jit import njit
 from .contact import stribeck
+from .drive_control import pipe_impedance
 from .friction import KARNOPP, hold, sliding
 from .params import Config
 from .rheology import NEWTONIAN, couette_per_length, fluid_torque, viscosity_of
@@ -316,13 +317,6 @@ WS_K, WS_AU0, WS_ADN, WS_TZ, WS_FR = range(5)  # steps taken; the up-wave held a
 N_WAVE_HEAD = 4  # the entries the RK4 stages read (WS_K .. WS_TZ)
 
 
-def pipe_impedance(cfg: Config) -> float:
-    """Torsional characteristic impedance of the drill pipe Z = J_p sqrt(G rho) [N m s/rad]."""
-    p = cfg.pipe
-    jp = math.pi / 32.0 * (p.od_m**4 - p.id_m**4)
-    return jp * math.sqrt(p.shear_modulus_pa * p.density_kg_m3)
-
-
 def wave_delays(cfg: Config) -> np.ndarray:
     """The N+1 segments' wave travel times in whole steps: each node's depth (element centre) as a whole number of
     steps of travel c dt from the top drive, the BHA at round(L / (c dt)) (MODEL.md 7.7)."""
@@ -496,6 +490,6 @@ def wave_step(s, p, dt, ad, au):
 
 
 __all__ = ["P_EL", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
-           "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves", "pipe_impedance",
+           "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves",
            "rhs_wave", "wave_arrivals", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
            "spring_torques", "state_size", "string_elements"]

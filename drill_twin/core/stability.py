@@ -9,7 +9,8 @@ import math
 
 import numpy as np
 
-from .distributed import pipe_impedance, string_elements
+from .distributed import string_elements
+from .drive_control import pipe_impedance
 from .equivalent import Equivalent, equivalent
 from .errors import ParameterError
 from .params import Config

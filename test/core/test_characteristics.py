@@ -12,6 +12,7 @@ from drill_twin.config_io import load_config
 from drill_twin.core import distributed as D
 from drill_twin.core import rotor as R
 from drill_twin.core.batch import run_batch
+from drill_twin.core.drive_control import pipe_impedance
 from drill_twin.core.errors import ParameterError
 from drill_twin.core.simulator import Simulator
 
@@ -47,7 +48,7 @@ def test_a_torque_step_reaches_the_bha_after_exactly_the_travel_time():
 def test_a_node_holds_at_exactly_zero_below_its_static_limit_and_breaks_away_in_the_step_it_is_exceeded():
     cfg = load_config(overrides=WAVES)
     p = Simulator(cfg).kernel_arrays()[2]
-    z = D.pipe_impedance(cfg)
+    z = pipe_impedance(cfg)
     tf, c = 400.0, 0.5
     cap = p[R.P_TZR] * tf + abs(D.element_fluid(p[R.P_DV] / p[R.P_RTJ], c, p))
     free = np.linspace(0.0, 1.5 * cap / (2.0 * z), 301)  # a slowly rising load 2 Z w_free
