@@ -104,7 +104,14 @@ def test_the_controller_node_closes_the_loop_over_the_topics(ros):
         assert wait_until(lambda: twin.engine.t_s() >= DRILLING_S, DRILLING_S / RTF * 2.0)
         assert set_remote(ros, "enabled", True)
         t0 = time.monotonic()
-        assert wait_until(lambda: twin.engine.t_s() >= TWIN_S - 2.0, TWIN_S / RTF * 1.5)
+        omega = 40.0 * math.pi / 30.0
+        moved = [0.0]  # the largest |applied setpoint - Omega| seen during the run: the twin applies the commands
+
+        def running() -> bool:
+            moved[0] = max(moved[0], abs(twin.engine.targets[0] - omega))
+            return twin.engine.t_s() >= TWIN_S - 2.0
+
+        assert wait_until(running, TWIN_S / RTF * 1.5)
         vib = Collector(ros.probe, DiagnosticArray, "vibration/state", 10)
         done = wait_until(lambda: twin.engine.t_s() >= TWIN_S, 10.0)
         wall = time.monotonic() - t0
@@ -125,7 +132,9 @@ def test_the_controller_node_closes_the_loop_over_the_topics(ros):
               f"{got['regime']}; " + context)
         assert got["drive"] == "pi", context  # the twin's own drive; the controller acts through its setpoint
         assert int(st["commands"]) > 100, context  # it commands (at the sample rate when the machine allows)
-        assert abs(twin.engine.targets[0] - 40.0 * math.pi / 30.0) > 1e-3, context  # and the twin applies it
+        # and the twin applies it (over the run: once the stick-slip is gone the modulation is small, so the
+        # setpoint at one instant may lie within 1e-3 rad/s of Omega, as under load in L9: 0.0006)
+        assert moved[0] > 1e-3, context
         assert all(math.isfinite(float(got[k])) for k in ("stick_slip_severity", "stick_time_fraction")), context
         assert st["method"] == "softspeed" and st["period_source"] == "first torsional mode"
         assert soft["regime"] == "normal" and soft["severity"] < 0.5 * stiff["severity"], context
