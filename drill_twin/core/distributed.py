@@ -408,6 +408,10 @@ def wave_node(wf, w_prev, tf, c, p, z):
     return node_solve(wf, w_prev, tf, c, 2.0 * z, p[R.P_TZR], rtj / p[R.P_VWP], edge, newtonian, p)
 
 
+#: g x beyond which the velocity weakening e^(-g x) is taken as 0: e^-40 = 4e-18, below a double's resolution of 1.
+WEAKENING_GONE = 40.0
+
+
 @njit(inline="always")
 def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
     """:func:`wave_node` with its per-string constants given (wave_step computes them once per step): ``z2`` = 2 Z,
@@ -418,12 +422,16 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
         return 0.0, hold(load, rho_s * tf)
     a = abs(wf)
     sg = 1.0 if wf > 0.0 else -1.0
+    if newtonian:  # sliding fast enough that the weakening has gone (g x >= 40): the balance is linear, solved once
+        x = (z2 * a - tf) / (z2 + c)
+        if WEAKENING_GONE <= x * g and x < a:
+            return sg * x, sg * tf
     lo, hi = 0.0, a
     x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, (z2 * a - tf) / (z2 + c))
     tol = 1e-12 * (z2 * a + rho_s * tf)  # the balance's residual [N m] taken as converged: 1e-12 of its scale
     e = 1.0
     for _ in range(60):
-        e = math.exp(-x * g)
+        e = math.exp(-x * g) if x * g < WEAKENING_GONE else 0.0
         fl = c * x if newtonian else abs(element_fluid(x, c, p))
         h = z2 * (a - x) - fl - tf * (1.0 + (rho_s - 1.0) * e)
         if abs(h) <= tol:  # the friction below is then the one at this x, with its exponential

@@ -47,6 +47,23 @@ def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n):
         s[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
+@njit(inline="always")
+def head_finite(s, n):
+    """Whether the first ``n`` entries of ``s`` are all finite: their sum is (a NaN or an infinity makes it NaN
+    or infinite), summed in four interleaved partial sums so that the additions do not wait on each other (one
+    running sum is a chain of n dependent additions: about 1 us per step at N = 200)."""
+    a0 = a1 = a2 = a3 = 0.0
+    m = n - n % 4
+    for i in range(0, m, 4):
+        a0 += s[i]
+        a1 += s[i + 1]
+        a2 += s[i + 2]
+        a3 += s[i + 3]
+    for i in range(m, n):
+        a0 += s[i]
+    return np.isfinite((a0 + a1) + (a2 + a3))
+
+
 @njit
 def outputs_at(s, u, p, c, dt, o):
     """The outputs ``o`` at state ``s`` with the inputs the drive control would hold next (its state unchanged)."""
@@ -109,10 +126,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
         if pa != 0:  # the blades cut the rock where they passed
             AX.sweep(s, p, sa, ss, pa, n_el, s[S_PHI])
         c[C_TMEAS] = o[O_TSURF]
-        total = 0.0
-        for i in range(n_head):
-            total += s[i]
-        if not np.isfinite(total):
+        if not head_finite(s, n_head):
             if waves:
                 wave_cells_restore(s, p, ad, au, slot)
             for i in range(n_head):
