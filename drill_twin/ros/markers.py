@@ -14,6 +14,7 @@ well's extent wide (at least the hole diameter).
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -182,6 +183,7 @@ class WellViews:
         self._well_pub = node.create_publisher(MarkerArray, WELL_MARKERS_TOPIC[0], latched)
         self._string_pub = node.create_publisher(MarkerArray, STRING_MARKERS_TOPIC[0], state_qos)
         self._string: StringMarkers | None = None
+        self._sent_at = -math.inf  # monotonic time of the last string/markers (the wall-rate limit above 1 x)
         try:
             from tf2_ros import StaticTransformBroadcaster
         except ImportError:  # the PyPI ROS wheels have no tf2
@@ -204,11 +206,22 @@ class WellViews:
             self._tf.sendTransform(borehole_transform(geo, stamp))
         self._string = StringMarkers(geo, cfg.well.hole_diameter_m, cfg.bha.length_m, cfg.bha.collar_od_m)
 
-    def publish(self, snap: Any, cfg: Any, stamp: Any) -> None:
-        """``string/markers`` for this state sample when ``string/joint_states`` is due (conversions.string_due)."""
+    def publish(self, snap: Any, cfg: Any, stamp: Any, real_time_factor: float = 1.0) -> None:
+        """``string/markers`` for this state sample when ``string/joint_states`` is due (conversions.string_due).
+
+        A view for RViz and Foxglove, not data: at a ``real_time_factor`` above 1 (or 0, as fast as possible) it
+        is sent at most ``string.output_rate_hz`` times per wall second (a MarkerArray of 2N coloured points costs
+        the loop about 1 ms; at 20 x real time every string sample would be 20 % of the loop's time)."""
         markers = self._string
         if markers is None or not C.string_due(snap.t_s, cfg.sim.output_rate_hz, cfg.string.output_rate_hz):
             return
+        if real_time_factor <= 0.0 or real_time_factor > 1.0:
+            now = time.monotonic()
+            if now - self._sent_at < 1.0 / cfg.string.output_rate_hz:
+                return
+            self._sent_at = now
+        else:
+            self._sent_at = -math.inf
         speeds = snap.element_speeds_rad_s if snap.n_elements else snap.state[R.S_W:R.S_W + 1]
         force = (snap.outputs[R.O_F1], snap.outputs[R.O_F2])
         # the rotary speed: the setpoint, or in torque mode (no speed setpoint) the top drive's own speed

@@ -180,7 +180,7 @@ class SimNode(Node):
                 self._checkpoint_msg = msg
                 self._checkpoint_pub.publish(msg)
                 self._checkpoint_sim_s = snap.t_s
-        self._views.publish(snap, cfg, stamp)
+        self._views.publish(snap, cfg, stamp, self.loop.real_time_factor)
         self._published += 1
         return frame.steps * self.engine.config.sim.dt_s
 

@@ -194,3 +194,54 @@ def test_well_and_string_markers_in_frame_well(ros):
         assert not bad.successful and "well.casing_shoe_md_m = 6000.0 is invalid" in bad.reason
     finally:
         ros.remove(twin)
+
+
+class _FakeNode:
+    """What WellViews needs of a node: publishers that record, a logger, a clock."""
+
+    def __init__(self) -> None:
+        self.sent: dict[str, list] = {}
+
+    def create_publisher(self, _type, topic, _qos):
+        sent = self.sent.setdefault(topic, [])
+        return type("Pub", (), {"publish": staticmethod(sent.append)})()
+
+    def get_logger(self):
+        return type("Log", (), {"info": staticmethod(lambda _text: None)})()
+
+    def get_clock(self):
+        from rclpy.clock import Clock
+
+        return Clock()
+
+
+def test_string_markers_follow_every_sample_in_real_time_and_the_wall_clock_above_it():
+    import dataclasses
+    import time
+
+    from drill_twin.core.simulator import Simulator
+    from drill_twin.ros.markers import STRING_MARKERS_TOPIC, WellViews
+
+    cfg = twin_config(**{"string.elements": 20})
+    snap = Simulator(cfg).snapshot()
+    node = _FakeNode()
+    views = WellViews(node, None)
+    views.configure(cfg)
+    sent = node.sent[STRING_MARKERS_TOPIC[0]]
+    stamp = C.stamp_from_ns(0)
+    period = 1.0 / cfg.string.output_rate_hz  # 0.1 s of twin time between string samples
+    samples = [dataclasses.replace(snap, t_s=k * 0.01) for k in range(200)]  # 2 s of twin time at 100 Hz
+    for s in samples:  # real time (and slower): every string sample has its markers, however fast they come
+        views.publish(s, cfg, stamp, 1.0)
+    assert len(sent) == 20
+    sent.clear()
+    t0 = time.monotonic()
+    for rtf in (20.0, 0.0):  # faster than real time: at most string.output_rate_hz per wall second
+        for s in samples:
+            views.publish(s, cfg, stamp, rtf)
+    elapsed = time.monotonic() - t0
+    assert 1 <= len(sent) <= 1 + elapsed / period, (len(sent), elapsed)
+    n = len(sent)
+    time.sleep(period)  # a wall period later the next string sample goes out again
+    views.publish(samples[10], cfg, stamp, 20.0)
+    assert len(sent) == n + 1
