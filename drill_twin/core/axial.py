@@ -47,6 +47,7 @@ from __future__ import annotations
 import math
 
 from ._jit import njit
+from .contact import stribeck
 from .friction import hold, sliding
 
 HOIST_WOB, HOIST_AUTODRILLER, HOIST_BLOCK = 0, 1, 2
@@ -138,8 +139,8 @@ def resist2(w, va, m_ext, f_ext, j, m, tf, fl, fl_edge, cax, rtj, karnopp, band,
         return fl, fla, 0.0, 0.0
     if karnopp:
         f = cap_f * sliding(speed, rho_s, 1.0, vwp)
-    else:  # the regularised ramp of the resultant speed (contact.stribeck, inlined to keep this module a leaf)
-        f = cap_f * (rho_s * speed / vst if speed < vst else 1.0 + (rho_s - 1.0) * math.exp(-(speed - vst) / vst))
+    else:  # the regularised ramp of the resultant speed
+        f = cap_f * stribeck(speed, rho_s, 1.0, vst)
     ft = f * rtj * vt / speed
     fa = f * va / speed
     return fl + ft, fla + fa, ft, fa
