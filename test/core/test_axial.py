@@ -231,3 +231,120 @@ def test_rgd_steady_drilling_matches_the_closed_form():
     assert snap["hole_depth_m"] - hole0 == pytest.approx(rop * 3.0, rel=0.01)
     assert snap["on_bottom"] == 1.0 and 0.0 <= snap["hole_depth_m"] - snap["bit_depth_m"] < 2 * doc
     assert snap["hole_depth_m"] > cfg.pipe.length_m
+
+
+N_EL_E = 20
+
+
+def _axial_energy(s, p, sim) -> float:
+    """Energy [J] of the axial-torsional chain at kernel state ``s``: the BHA's rotation and lateral motion
+    (test_friction._bha_energy), the elements' 1/2 J w^2 and the torsional springs', the elements' and the BHA's
+    axial 1/2 m v^2, the axial springs' 1/2 k du^2 (the hook's first, the BHA's last) and the buoyed weight's
+    potential -g u (u and the weights positive down the hole)."""
+    from test_friction import _bha_energy
+
+    n = N_EL_E
+    pa = int(p[R.P_AX])
+    am = pa + AX.N_AX_SCALAR_PARAM
+    mass, ka, grav = p[am:am + n], p[am + n:am + 2 * n + 1], p[am + 2 * n + 1:am + 3 * n + 1]
+    sa = R.N_STATE + 2 * n
+    b = sa + 2 * n
+    u, v = s[sa:sa + n], s[sa + n:sa + 2 * n]
+    zb, vb, zblk = s[b + AX.AS_ZB], s[b + AX.AS_VB], s[b + AX.AS_ZBLK]
+    el = D.string_elements(sim.config)
+    angles = np.concatenate(([s[R.S_TD]], s[R.N_STATE:R.N_STATE + n], [s[R.S_PHI]]))
+    torsion = (0.5 * float(np.sum(el.inertia_kg_m2 * s[R.N_STATE + n:R.N_STATE + 2 * n] ** 2))
+               + 0.5 * float(np.sum(el.stiffness_n_m_rad * np.diff(angles) ** 2)))
+    stretch = np.diff(np.concatenate(([zblk], u, [zb])))
+    axial = (0.5 * float(np.sum(mass * v**2)) + 0.5 * p[pa + AX.AP_MB] * vb**2
+             + 0.5 * float(np.sum(ka * stretch**2)) - float(np.dot(grav, u)) - p[pa + AX.AP_GB] * zb)
+    return _bha_energy(s, sim) + torsion + axial
+
+
+def _axial_powers(s, u, p, sim, ds, o) -> tuple[float, float]:
+    """(power put in by the top drive and the drawworks, power dissipated) [W] at state ``s``: the drive's
+    surface torque x its speed, the drawworks' -hook load x block velocity; every element's resisting torque x w
+    and resisting axial force x v (wall friction and mud, what the springs, the weight and the inertia leave), the
+    BHA's (test_friction._bha_terms: mud, wall, lateral drag, torque on bit) and its axial drag and bit force x v."""
+    from test_friction import _bha_terms
+
+    n = N_EL_E
+    D.rhs(s, u, p, ds, o)
+    pa = int(p[R.P_AX])
+    am = pa + AX.N_AX_SCALAR_PARAM
+    mass, ka, grav = p[am:am + n], p[am + n:am + 2 * n + 1], p[am + 2 * n + 1:am + 3 * n + 1]
+    sa = R.N_STATE + 2 * n
+    b = sa + 2 * n
+    springs = D.spring_torques(s[:R.N_STATE + 2 * n], p)
+    w_el = s[R.N_STATE + n:R.N_STATE + 2 * n]
+    j_el = p[D.P_EL:D.P_EL + n]
+    resist_t = springs[:-1] - springs[1:] - j_el * ds[R.N_STATE + n:R.N_STATE + 2 * n]
+    tension = ka * np.diff(np.concatenate(([s[b + AX.AS_ZBLK]], s[sa:sa + n], [s[b + AX.AS_ZB]])))
+    resist_a = tension[1:] - tension[:-1] + grav - mass * ds[sa + n:sa + 2 * n]
+    v_el = s[sa + n:sa + 2 * n]
+    per_element = resist_t * w_el + resist_a * v_el
+    sliding = np.hypot(w_el * p[R.P_RTJ], v_el) >= p[R.P_DV]
+    assert (per_element[sliding] >= -1e-9 * max(1.0, float(np.abs(per_element).max()))).all(), \
+        "outside the stick band the wall and the mud only take energy out"
+    generalised, bha = _bha_terms(s, u, sim, o)
+    vb = s[b + AX.AS_VB]
+    drawworks = -o[R.O_HOOK] * s[b + AX.AS_VBLK]
+    assert o[R.O_HOOK] == pytest.approx(tension[0], rel=1e-12, abs=1e-9)
+    return (springs[0] * s[R.S_WTD] + generalised + drawworks,
+            float(per_element.sum()) + bha
+            + p[pa + AX.AP_CB] * vb * vb + o[R.O_WOB] * vb)
+
+
+def test_energy_balance_of_the_axial_string_while_drilling():
+    """The axial-torsional chain drilling with the autodriller (60 kN, 20 rpm, the default 100-MPa rock, from the
+    steady start; elements held in the stick band and released, in both directions) over 10 s: the top drive's and the drawworks' work = the dissipation (wall friction against the
+    resultant speed in both directions, mud, the bit's cutting and wear flats, the BHA's terms) + the change of the
+    kinetic, elastic and gravitational energy, to 1e-4 of the work in. The powers are integrated with the RK4
+    weights of the kernel's own stages (a replica of integrate.advance's step with the drawworks' control and the
+    rock's cut between steps, checked against the simulator state by state)."""
+    from drill_twin.core import drive_control as DC
+
+    cfg = config(**{"string.elements": N_EL_E, "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 60e3,
+                    "sim.initial_state": "steady", "drive.rotary_speed_rpm": 20.0, "drive.mode": "speed"})
+    sim = Simulator(cfg)
+    s, u, p, c = sim.kernel_arrays()
+    dt, n = cfg.sim.dt_s, N_EL_E
+    pa = int(p[R.P_AX])
+    sa = R.N_STATE + 2 * n
+    ss = sa + 2 * n + AX.N_AX_SCALAR_STATE
+    b = sa + 2 * n
+    ds, o, ue = np.zeros(s.shape[0]), np.zeros(R.N_OUT), np.zeros(R.N_INPUT)
+    e0, work, diss = _axial_energy(s, p, sim), 0.0, 0.0
+    block_moves = held = sliding_axially = 0
+    wobs = []
+    for step in range(10_000):
+        DC.drive_inputs(s, u, p, c, dt, ue, True)
+        AX.hoist_control(s, u[R.U_WOB], u[R.U_BLOCKV], p, sa, pa, n, dt)
+        s[R.S_WTD] = ue[R.U_SPEED]  # the kinematic drive
+        k, pw = [], []
+        for a in (0.0, 0.5, 0.5, 1.0):
+            st = s + a * dt * k[-1] if k else s.copy()
+            pw.append(_axial_powers(st, ue, p, sim, ds, o))
+            k.append(ds.copy())
+            if a == 0.0:
+                surface_torque = o[R.O_TSURF]  # the drive's measurement: the step's start (rk4_step's o)
+                wobs.append(o[R.O_WOB])
+        s = s + dt / 6.0 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
+        work += dt / 6.0 * (pw[0][0] + 2 * pw[1][0] + 2 * pw[2][0] + pw[3][0])
+        diss += dt / 6.0 * (pw[0][1] + 2 * pw[1][1] + 2 * pw[2][1] + pw[3][1])
+        AX.sweep(s, p, sa, ss, pa, n, s[R.S_PHI])
+        c[DC.C_TMEAS] = surface_torque
+        block_moves += int(s[b + AX.AS_VBLK] != 0.0)
+        w_el, v_el = s[R.N_STATE + n:R.N_STATE + 2 * n], s[sa + n:sa + 2 * n]
+        held += int((np.hypot(w_el * p[R.P_RTJ], v_el) < p[R.P_DV]).sum())
+        sliding_axially += int((np.abs(v_el) > 1e-3).sum())
+        if step % 2500 == 2499:  # the replica is the kernel: same states as the simulator
+            sim.step(2500)
+            np.testing.assert_allclose(s, sim.kernel_arrays()[0], rtol=1e-9, atol=1e-9)
+    balance = work - diss - (_axial_energy(s, p, sim) - e0)
+    print(f"work in {work:.1f} J, dissipated {diss:.1f} J, balance {balance:.3g} J; WOB {min(wobs):.0f} to "
+          f"{max(wobs):.0f} N; {held} held and {sliding_axially} axially sliding element-steps")
+    assert block_moves > 5000 and max(wobs) - min(wobs) > 1e3, "the autodriller must move the block, the WOB vary"
+    assert sliding_axially > 1000 and held > 1000, "the run must hold elements and slide them axially"
+    assert work > 1e4
+    assert abs(balance) <= 1e-4 * work, (balance, work)
