@@ -121,7 +121,8 @@
       min_turning_speed_rad_s: 0.05  # the top drive turns from this speed: slower (stopped, a connection) nothing torsional is evaluated; a finite value in [0, 50] rad/s
       stall_fraction: 0.5  # the bit is also stuck when slower than this fraction of the surface speed (what decides below min_surface_speed_rad_s); a finite value in (0, 1]
       max_swing_fraction: 1.0  # never normal when the bit-speed swing max-min exceeds this fraction of the mean rotary speed (torsional_oscillation); a finite value in (0, 100]
-      impact_rate_per_min: 10.0  # bouncing when low+high wall impacts reach this rate; a finite value in (0, 100000] 1/min
+      impact_rate_per_min: 10.0  # without the axial string (hoist.mode = wob: the WOB imposed, the seed's model) bouncing when low+high wall impacts reach this rate (the seed's lateral proxy, MODEL.md 5.2); a finite value in (0, 100000] 1/min
+      bounce_fraction: 0.02  # with the axial string: bit bouncing when the bit is off bottom (WOB 0) for this fraction of the window's drilling time (MODEL.md 5.2); a finite value in (0, 1]
       impact_min_separation_s: 0.01  # a contact onset counts as an impact only after this long out of contact (chatter filter); a finite value in [0, 10] s
       whirl_dead_band_rad_s: 0.1  # whirl 'none' when |mean whirl rate| is at most this; a finite value in [0, 100] rad/s
       whirl_dead_band_fraction: 0.1  # ... or at most this fraction of |mean BHA speed|; a finite value in [0, 10]

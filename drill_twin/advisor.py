@@ -24,13 +24,17 @@ UNFINISHED = -1  # regime code of a cell not computed (interrupted sweep)
 NOT_AVAILABLE = "n/a"
 MIN_BIT_TO_SURFACE = 0.5  # a drilling cell's mean bit speed is at least this fraction of the mean surface speed
 
-#: CSV metric columns: (name, OUT_* index, needs the severity gate, i.e. empty when evaluated_s == 0)
-METRIC_COLUMNS = (("severity", V.OUT_SEVERITY, True), ("stick_fraction", V.OUT_STUCK_FRACTION, False),
-                  ("low_side_impacts_per_min", V.OUT_LOW_PER_MIN, False),
-                  ("high_side_impacts_per_min", V.OUT_HIGH_PER_MIN, False),
-                  ("mean_bit_speed_rad_s", V.OUT_BIT_MEAN, True), ("whirl_rate_rad_s", V.OUT_WHIRL_RATE, False),
-                  ("mean_surface_speed_rad_s", V.OUT_SURFACE_MEAN, False), ("evaluated_s", V.OUT_EVALUATED_S, False),
-                  ("turning_s", V.OUT_TURNING_S, False))
+#: CSV metric columns: (name, OUT_* index, the OUT_* time it needs: empty when that is 0, i.e. not evaluated; or None)
+METRIC_COLUMNS = (("severity", V.OUT_SEVERITY, V.OUT_EVALUATED_S), ("stick_fraction", V.OUT_STUCK_FRACTION, None),
+                  ("low_side_impacts_per_min", V.OUT_LOW_PER_MIN, None),
+                  ("high_side_impacts_per_min", V.OUT_HIGH_PER_MIN, None),
+                  ("mean_bit_speed_rad_s", V.OUT_BIT_MEAN, V.OUT_EVALUATED_S),
+                  ("whirl_rate_rad_s", V.OUT_WHIRL_RATE, None),
+                  ("mean_surface_speed_rad_s", V.OUT_SURFACE_MEAN, None), ("evaluated_s", V.OUT_EVALUATED_S, None),
+                  ("turning_s", V.OUT_TURNING_S, None),
+                  # the axial string's bit (empty where the WOB is imposed): bit bouncing's evidence
+                  ("off_bottom_fraction", V.OUT_OFF_BOTTOM_FRACTION, V.OUT_DRILLING_S),
+                  ("wob_fluctuation", V.OUT_WOB_FLUCT, V.OUT_DRILLING_S))
 
 
 def label(code: int) -> str:
@@ -133,8 +137,7 @@ def write_csv(result, path) -> None:
             for i, xv in enumerate(result.x.values):
                 m, code = result.metrics[j, i], int(result.regime[j, i])
                 prev = int(np.nan_to_num(m[V.OUT_PREV_REGIME], nan=UNFINISHED))
-                ev = m[V.OUT_EVALUATED_S] > 0.0
-                values = [_fmt(m[k]) if (ev or not gated) else "" for _, k, gated in METRIC_COLUMNS]
+                values = [_fmt(m[k]) if (gate is None or m[gate] > 0.0) else "" for _, k, gate in METRIC_COLUMNS]
                 w.writerow([f"{xv:g}", f"{yv:g}", label(code), "true" if st[j, i] else "false",
                             label(prev) if prev >= 0 else "", result.initial_state, result.string_model,
                             getattr(result, "drive", "speed"), _fmt(float(result.duration_s[j, i]))] + values + [int(result.status[j, i])])

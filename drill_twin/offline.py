@@ -97,6 +97,8 @@ class OfflineResult:
             "stick_slip_severity": v["severity"], "stick_time_fraction": v["stuck_fraction"],
             "whirl": v["whirl"], "low_side_impacts_per_min": v["low_impacts_per_min"],
             "high_side_impacts_per_min": v["high_impacts_per_min"],
+            "bouncing_evidence": v["bouncing_evidence"], "off_bottom_fraction": v["off_bottom_fraction"],
+            "wob_fluctuation": v["wob_fluctuation"],
             "bit_speed_mean_rad_s": w.mean, "bit_speed_min_rad_s": w.low, "bit_speed_max_rad_s": w.high,
             "window_bit_speed_mean_rad_s": v["bit_speed_mean_rad_s"],
             "window_bit_speed_min_rad_s": v["bit_speed_min_rad_s"],

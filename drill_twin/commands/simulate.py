@@ -158,7 +158,12 @@ def _print_summary(result) -> None:
           f"{_num(s['stick_slip_severity'] if s['window_evaluated_s'] > 0 else math.nan)}, "
           f"stuck {_pct(s['stick_time_fraction'])} of the window, whirl {s['whirl']})")
     print(f"wall impacts per minute: low side {s['low_side_impacts_per_min']:.1f}, "
-          f"high side {s['high_side_impacts_per_min']:.1f}")
+          f"high side {s['high_side_impacts_per_min']:.1f}"
+          + ("" if s["bouncing_evidence"] == "bit_off_bottom" else " (with the WOB imposed, bouncing is this rate)"))
+    if s["bouncing_evidence"] == "bit_off_bottom":
+        print(f"bit off bottom {_pct(s['off_bottom_fraction'])} of the drilling time, WOB fluctuation (std/mean) "
+              f"{_num(s['wob_fluctuation'])}: bouncing when off bottom for "
+              f"{_pct(result.config.vibration.bounce_fraction)} or more")
     print(f"bit speed [rad/s]: mean {_num(s['bit_speed_mean_rad_s'])}, range "
           f"{_num(s['bit_speed_min_rad_s'])} .. {_num(s['bit_speed_max_rad_s'])} (whole run); last window mean "
           f"{_num(s['window_bit_speed_mean_rad_s'])}, range {_num(s['window_bit_speed_min_rad_s'])} .. "

@@ -14,7 +14,7 @@ from . import axial as AX
 from ._jit import njit, prange
 from .distributed import N_WAVE_HEAD, WS_FR, rhs, wave_arrivals, wave_cells_restore, wave_step
 from .drive_control import C_TMEAS, drive_inputs
-from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
+from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, O_WOB, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
                     S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, P_WAVE, finish_outputs)
 from .vibration import vib_update
 
@@ -136,8 +136,13 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
             return STATUS_NONFINITE, k
         if monitor:
             x, y = s[S_X], s[S_Y]
+            wob, drilling = np.nan, np.nan  # the WOB imposed: no bit evidence
+            if pa != 0:  # the axial string's bit force (at the step's start) and whether the rig means it on bottom
+                wob = o[O_WOB]
+                drilling = u[U_WOB] if int(p[pa + AX.AP_MODE]) == AX.HOIST_AUTODRILLER else (
+                    1.0 if u[U_BLOCKV] >= 0.0 else 0.0)  # block_velocity: on bottom unless the block is picked up
             vib_update(vstate, vblocks, (step0 + k + 1) * dt, dt, s[S_W], s[S_WTD], x, y, s[S_VX], s[S_VY],
-                       s[S_W], x * x + y * y > delta * delta, pv)
+                       s[S_W], x * x + y * y > delta * delta, wob, drilling, pv)
     outputs_at(s, u, p, c, dt, o)
     return STATUS_OK, n_steps
 

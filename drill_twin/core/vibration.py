@@ -25,7 +25,7 @@ import numpy as np
 from ._jit import njit
 from .errors import ParameterError
 from .vibration_params import (  # noqa: F401 (re-exported: the settings and the packed vector's indices)
-    N_PARAMS, P_BLOCK_S, P_IMPACT_MIN_SEP, P_IMPACT_RATE_THR, P_MAX_SWING, P_MIN_SURFACE, P_MIN_TURNING,
+    N_PARAMS, P_BLOCK_S, P_BOUNCE_FRAC, P_IMPACT_MIN_SEP, P_IMPACT_RATE_THR, P_MAX_SWING, P_MIN_SURFACE, P_MIN_TURNING,
     P_N_BLOCKS, P_SEVERITY_CAP, P_SEVERITY_THR, P_STALL_FRAC, P_STICK_SPEED, P_STUCK_FRAC_THR, P_WHIRL_BAND, P_WHIRL_BAND_FRAC,
     P_WHIRL_MIN_R, P_WINDOW_S, VibrationParams, pack_vibration)
 
@@ -42,13 +42,17 @@ WHIRL_LABELS = {-1: "backward", 0: "none", 1: "forward"}  # whirl direction code
 S_STARTED, S_T_ORIGIN, S_LAST_T, S_BLOCK_K, S_BLOCK_END, S_CUR, S_PREV_CONTACT, S_RELEASE_T = range(8)
 S_PREV_REGIME = 8  # regime of the full window that ended one window_s before the current block's end, or -1
 S_CHANGE_T = 9  # time [s] of the last setpoint change or start (vib_mark_change, the first sample); -inf: none
-N_STATE = 10
+S_TAGGED = 10  # 1.0 once the bit has been on bottom (WOB > 0) since the rig last meant it off bottom (axial string)
+N_STATE = 11
 
 # Per-block statistics, shape (n_blocks, N_BLOCK_FIELDS). Sums are time integrals (value * dt_s).
 B_DUR, B_EVAL, B_MIN, B_MAX, B_SUM, B_STUCK, B_LOW, B_HIGH = range(8)   # s, s, rad/s, rad/s, rad, s, count, count
 B_CONTACT, B_ANGMOM, B_R2, B_SPIN, B_SURF = range(8, 13)               # s, m^2, m^2 s, rad, rad
 B_TURN, B_END_REGIME = range(13, 15)  # s turning; regime code of the full window ending at this block's end or -1
-N_BLOCK_FIELDS = 15
+# the axial string's bit: s with a measured WOB, s drilling (meant on bottom, tagged, turning), s of it off bottom
+# (WOB 0), and the WOB's time integrals over the drilling time [N s], [N^2 s]
+B_AXIAL, B_DRILL, B_OFFB, B_WOB, B_WOB2 = range(15, 20)
+N_BLOCK_FIELDS = 20
 
 # Metrics written by vib_metrics, shape (N_OUT,).
 OUT_SEVERITY, OUT_STUCK_FRACTION, OUT_BIT_MIN, OUT_BIT_MAX, OUT_BIT_MEAN = range(5)
@@ -56,7 +60,10 @@ OUT_WHIRL_RATE, OUT_WHIRL_DIR, OUT_LOW_PER_MIN, OUT_HIGH_PER_MIN, OUT_REGIME = r
 OUT_IMPACTS_PER_MIN, OUT_BHA_SPEED_MEAN, OUT_CONTACT_FRACTION, OUT_COVERED_S, OUT_EVALUATED_S = range(10, 15)
 OUT_TURNING_S, OUT_SURFACE_MEAN, OUT_PREV_REGIME, OUT_SETTLED = range(15, 19)
 OUT_SINCE_CHANGE_S, OUT_SETTLING = range(19, 21)  # s since the last change or start (NaN: no sample); 1.0 / 0.0
-N_OUT = 21
+# the axial string's bit over the drilling time: the share off bottom, the mean WOB [N] and its fluctuation
+# std/mean; the drilling time and the time with a measured WOB [s] (0: the WOB is imposed, no bit evidence)
+OUT_OFF_BOTTOM_FRACTION, OUT_WOB_MEAN, OUT_WOB_FLUCT, OUT_DRILLING_S, OUT_AXIAL_S = range(21, 26)
+N_OUT = 26
 
 # Return codes of vib_init / vib_update.
 STATUS_OK = 0          # sample accumulated in the current block
@@ -73,7 +80,7 @@ def new_vibration_state(params: VibrationParams, n_scenarios: int | None = None)
 
     Returns ``(state, blocks)`` of shapes (N_STATE,) and (n_blocks, N_BLOCK_FIELDS), or, with ``n_scenarios``,
     (n_scenarios, N_STATE) and (n_scenarios, n_blocks, N_BLOCK_FIELDS): pass ``state[i], blocks[i]`` to the njit
-    functions. Memory per scenario: 8 * (N_STATE + N_BLOCK_FIELDS * n_blocks) bytes (2480 B by default).
+    functions. Memory per scenario: 8 * (N_STATE + N_BLOCK_FIELDS * n_blocks) bytes (3288 B by default).
     """
     pv = pack_vibration(params)
     lead = () if n_scenarios is None else (int(n_scenarios),)
@@ -149,7 +156,7 @@ def _advance(state, blocks, t_s, pv):
 
 @njit
 def vib_update(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x_m, y_m, vx_m_s, vy_m_s,
-               bha_speed_rad_s, in_contact, pv):
+               bha_speed_rad_s, in_contact, wob_n, drilling, pv):
     """Add one sample covering ``(t_s - dt_s, t_s]``. O(1); returns a STATUS_* code.
 
     Bit-speed statistics (min, max, mean) use only samples with ``surface_speed_rad_s >=
@@ -158,6 +165,11 @@ def vib_update(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x
     the window slides, the regime of the window that just ended is kept (O(n_blocks) once per block). A contact
     onset (``in_contact`` False -> True) after at least ``impact_min_separation_s`` out of contact counts one
     impact, on the low side if ``y_m < 0``.
+
+    ``wob_n`` [N] is the weight on bit the axial string computes and ``drilling`` > 0 says that the rig means the bit
+    to be on bottom (the autodriller's WOB setpoint, or a block not being picked up); NaN for both when the WOB is
+    imposed (no axial string: no bit evidence, the seed's wall-impact proxy decides bouncing). While drilling,
+    turning, and once the bit has tagged bottom, the time with WOB <= 0 is off-bottom time (bit bouncing).
     """
     # one sum is non-finite iff some input is NaN/inf (or the sum overflows, which no physical input does)
     if not math.isfinite(t_s + dt_s + bit_speed_rad_s + surface_speed_rad_s + x_m + y_m + vx_m_s + vy_m_s
@@ -197,6 +209,18 @@ def vib_update(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x
         if state[S_PREV_CONTACT] != 0.0:
             state[S_RELEASE_T] = t_s
         state[S_PREV_CONTACT] = 0.0
+    if math.isfinite(wob_n) and math.isfinite(drilling):  # the axial string's bit
+        b[B_AXIAL] += dt_s
+        if drilling <= 0.0:
+            state[S_TAGGED] = 0.0  # meant off bottom: a lift-off until the next tag is no bounce
+        elif wob_n > 0.0:
+            state[S_TAGGED] = 1.0
+        if drilling > 0.0 and state[S_TAGGED] != 0.0 and (gated or surface_speed_rad_s >= pv[P_MIN_TURNING]):
+            b[B_DRILL] += dt_s
+            b[B_WOB] += wob_n * dt_s
+            b[B_WOB2] += wob_n * wob_n * dt_s
+            if wob_n <= 0.0:
+                b[B_OFFB] += dt_s
     b[B_ANGMOM] += (x_m * vy_m_s - y_m * vx_m_s) * dt_s
     b[B_R2] += (x_m * x_m + y_m * y_m) * dt_s
     b[B_SPIN] += bha_speed_rad_s * dt_s
@@ -229,15 +253,18 @@ def vib_mark_change(state, t_s):
 
 
 @njit
-def _regime(ev, turn, severity, stuck_fraction, impacts_per_min, swing, surface_mean, pv):
+def _regime(ev, turn, severity, stuck_fraction, impacts_per_min, swing, surface_mean, axial_s, off_bottom, pv):
     """The regime code of MODEL.md 5.2 from the window's evaluated / turning time [s], its metrics, the bit-speed
-    swing max - min over the evaluated samples and the mean surface speed [rad/s]."""
+    swing max - min over the evaluated samples, the mean surface speed [rad/s], the time with a measured WOB [s] and
+    the share of the drilling time off bottom. Bouncing: with a measured WOB (the axial string) the bit off bottom
+    for at least bounce_fraction of the drilling time; with an imposed WOB the seed's wall-impact rate."""
     if turn <= 0.0:
         return REGIME_NOT_EVALUATED  # the top drive did not turn: no torsional evidence
     stick = stuck_fraction >= pv[P_STUCK_FRAC_THR] or (ev > 0.0 and severity >= pv[P_SEVERITY_THR])
     if not stick and ev <= 0.0:
         return REGIME_NOT_EVALUATED  # turning below the gate, bit not stalled: the severity test was not made
-    code = (1 if stick else 0) + (2 if impacts_per_min >= pv[P_IMPACT_RATE_THR] else 0)
+    bounce = off_bottom >= pv[P_BOUNCE_FRAC] if axial_s > 0.0 else impacts_per_min >= pv[P_IMPACT_RATE_THR]
+    code = (1 if stick else 0) + (2 if bounce else 0)
     if code == 0 and ev > 0.0 and swing > pv[P_MAX_SWING] * surface_mean:
         return REGIME_OSCILLATION  # a swing larger than the rotary speed is never normal
     return code
@@ -248,6 +275,7 @@ def _summarise(blocks, out, pv):
     """Fill ``out`` (N_OUT,) from the blocks held, all but OUT_PREV_REGIME / OUT_SETTLED / OUT_SINCE_CHANGE_S /
     OUT_SETTLING; return the regime."""
     dur = ev = turn = acc = stuck = low = high = contact = angmom = r2 = spin = surf = 0.0
+    axial = drill = offb = wob = wob2 = 0.0
     lo = np.inf
     hi = -np.inf
     for k in range(blocks.shape[0]):
@@ -266,6 +294,11 @@ def _summarise(blocks, out, pv):
         r2 += b[B_R2]
         spin += b[B_SPIN]
         surf += b[B_SURF]
+        axial += b[B_AXIAL]
+        drill += b[B_DRILL]
+        offb += b[B_OFFB]
+        wob += b[B_WOB]
+        wob2 += b[B_WOB2]
     for j in range(N_OUT):
         out[j] = 0.0
     out[OUT_COVERED_S] = dur
@@ -291,9 +324,17 @@ def _summarise(blocks, out, pv):
     out[OUT_CONTACT_FRACTION] = contact / dur if dur > 0.0 else 0.0
     out[OUT_SURFACE_MEAN] = surf / dur if dur > 0.0 else np.nan
     _whirl(dur, angmom, r2, spin, surf, pv, out)
+    out[OUT_AXIAL_S] = axial
+    out[OUT_DRILLING_S] = drill
+    if drill > 0.0:
+        out[OUT_OFF_BOTTOM_FRACTION] = offb / drill
+        mean_wob = wob / drill
+        out[OUT_WOB_MEAN] = mean_wob
+        out[OUT_WOB_FLUCT] = math.sqrt(max(wob2 / drill - mean_wob * mean_wob, 0.0)) / mean_wob if mean_wob > 0.0 \
+            else 0.0
     swing = hi - lo if ev > 0.0 else 0.0
     code = _regime(ev, turn, out[OUT_SEVERITY], out[OUT_STUCK_FRACTION], out[OUT_IMPACTS_PER_MIN], swing,
-                   out[OUT_SURFACE_MEAN], pv)
+                   out[OUT_SURFACE_MEAN], axial, out[OUT_OFF_BOTTOM_FRACTION], pv)
     out[OUT_REGIME] = code
     return code
 
@@ -336,15 +377,16 @@ def vib_metrics(state, blocks, out, pv):
 
 @njit
 def vib_feed(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x_m, y_m, vx_m_s, vy_m_s,
-             bha_speed_rad_s, in_contact, pv):
-    """Feed whole time series (1-D arrays of equal length; ``dt_s`` an array too) through vib_update.
+             bha_speed_rad_s, in_contact, wob_n, drilling, pv):
+    """Feed whole time series (1-D arrays of equal length; ``dt_s`` an array too) through vib_update (``wob_n``,
+    ``drilling``: NaN arrays for an imposed WOB).
 
     For recorded data and tests. Returns the number of samples ignored (negative status).
     """
     ignored = 0
     for i in range(t_s.shape[0]):
         if vib_update(state, blocks, t_s[i], dt_s[i], bit_speed_rad_s[i], surface_speed_rad_s[i], x_m[i], y_m[i],
-                      vx_m_s[i], vy_m_s[i], bha_speed_rad_s[i], in_contact[i], pv) < 0:
+                      vx_m_s[i], vy_m_s[i], bha_speed_rad_s[i], in_contact[i], wob_n[i], drilling[i], pv) < 0:
             ignored += 1
     return ignored
 
@@ -369,6 +411,12 @@ def metrics_to_dict(out: np.ndarray) -> dict:
         "window_covered_s": float(out[OUT_COVERED_S]), "evaluated_s": float(out[OUT_EVALUATED_S]),
         "turning_s": float(out[OUT_TURNING_S]), "surface_speed_mean_rad_s": float(out[OUT_SURFACE_MEAN]),
         "settling": bool(out[OUT_SETTLING]), "since_change_s": float(out[OUT_SINCE_CHANGE_S]),
+        # the bit's axial evidence (the axial string); NaN where the WOB is imposed
+        "bouncing_evidence": "bit_off_bottom" if out[OUT_AXIAL_S] > 0.0 else "wall_impacts",
+        "off_bottom_fraction": float(out[OUT_OFF_BOTTOM_FRACTION]) if out[OUT_DRILLING_S] > 0.0 else math.nan,
+        "wob_mean_n": float(out[OUT_WOB_MEAN]) if out[OUT_DRILLING_S] > 0.0 else math.nan,
+        "wob_fluctuation": float(out[OUT_WOB_FLUCT]) if out[OUT_DRILLING_S] > 0.0 else math.nan,
+        "drilling_s": float(out[OUT_DRILLING_S]),
     }
 
 
@@ -413,15 +461,17 @@ class VibrationMonitor:
 
     def update(self, t_s: float, bit_speed_rad_s: float, surface_speed_rad_s: float, x_m: float, y_m: float,
                vx_m_s: float, vy_m_s: float, bha_speed_rad_s: float, in_contact: bool,
-               dt_s: float | None = None) -> int:
+               dt_s: float | None = None, wob_n: float = math.nan, drilling: float = math.nan) -> int:
         """Add the sample at time ``t_s`` (s) covering ``dt_s`` (default: the constructor's). Returns a STATUS_*.
+        ``wob_n``, ``drilling``: the axial string's bit (vib_update); NaN (default) where the WOB is imposed.
 
         Raises :class:`ParameterError` if ``t_s`` is earlier than the previous sample. A non-finite value is
         ignored (STATUS_BAD_INPUT, logged once): the integrator reports numerical faults itself.
         """
         status = vib_update(self._state, self._blocks, float(t_s), self.dt_s if dt_s is None else float(dt_s),
                             float(bit_speed_rad_s), float(surface_speed_rad_s), float(x_m), float(y_m),
-                            float(vx_m_s), float(vy_m_s), float(bha_speed_rad_s), bool(in_contact), self._pv)
+                            float(vx_m_s), float(vy_m_s), float(bha_speed_rad_s), bool(in_contact), float(wob_n),
+                            float(drilling), self._pv)
         if status == STATUS_TIME_BACKWARDS:
             raise ParameterError("t_s", t_s, f"at least the previous sample time {self._state[S_LAST_T]!r} s")
         if status == STATUS_BAD_INPUT and not self._warned:

@@ -15,8 +15,8 @@ from .settings import check_fields, setting
 # Packed parameter vector (pack_vibration).
 P_WINDOW_S, P_N_BLOCKS, P_BLOCK_S, P_STICK_SPEED, P_SEVERITY_THR, P_SEVERITY_CAP, P_STUCK_FRAC_THR = range(7)
 P_MIN_SURFACE, P_IMPACT_RATE_THR, P_IMPACT_MIN_SEP, P_WHIRL_BAND, P_WHIRL_BAND_FRAC, P_WHIRL_MIN_R = range(7, 13)
-P_MIN_TURNING, P_STALL_FRAC, P_MAX_SWING = range(13, 16)
-N_PARAMS = 16
+P_MIN_TURNING, P_STALL_FRAC, P_MAX_SWING, P_BOUNCE_FRAC = range(13, 17)
+N_PARAMS = 17
 
 
 @dataclass(frozen=True)
@@ -44,8 +44,12 @@ class VibrationParams:
     max_swing_fraction: float = setting(1.0, "-", 0.0, 100.0, "never normal when the bit-speed swing max-min "
                                         "exceeds this fraction of the mean rotary speed (torsional_oscillation)",
                                         lo_open=True)
-    impact_rate_per_min: float = setting(10.0, "1/min", 0.0, 1e5, "bouncing when low+high wall impacts reach "
-                                         "this rate", lo_open=True)
+    impact_rate_per_min: float = setting(10.0, "1/min", 0.0, 1e5, "without the axial string (hoist.mode = wob: "
+                                         "the WOB imposed, the seed's model) bouncing when low+high wall impacts "
+                                         "reach this rate (the seed's lateral proxy, MODEL.md 5.2)", lo_open=True)
+    bounce_fraction: float = setting(0.02, "-", 0.0, 1.0, "with the axial string: bit bouncing when the bit is off "
+                                     "bottom (WOB 0) for this fraction of the window's drilling time (MODEL.md 5.2)",
+                                     lo_open=True)
     impact_min_separation_s: float = setting(0.01, "s", 0.0, 10.0, "a contact onset counts as an impact only "
                                              "after this long out of contact (chatter filter)")
     whirl_dead_band_rad_s: float = setting(0.1, "rad/s", 0.0, 100.0, "whirl 'none' when |mean whirl rate| is "
@@ -94,4 +98,5 @@ def pack_vibration(params: VibrationParams) -> np.ndarray:
     pv[P_MIN_TURNING] = params.min_turning_speed_rad_s
     pv[P_STALL_FRAC] = params.stall_fraction
     pv[P_MAX_SWING] = params.max_swing_fraction
+    pv[P_BOUNCE_FRAC] = params.bounce_fraction
     return pv

@@ -192,6 +192,8 @@ class DashboardModel:
                 "severity": num("stick_slip_severity"), "stuck_fraction": num("stick_time_fraction"),
                 "impacts_low_per_min": num("low_side_impacts_per_min"),
                 "impacts_high_per_min": num("high_side_impacts_per_min"),
+                "bouncing_evidence": v.get("bouncing_evidence", "n/a"),
+                "off_bottom_fraction": num("off_bottom_fraction"), "wob_fluctuation": num("wob_fluctuation"),
                 "whirl": v.get("whirl", "n/a"), "whirl_rate_rpm": (rpm(w) if (w := num("whirl_rate_rad_s"))
                                                                    is not None else None),
                 "normal_force_kn": (f / 1e3 if (f := num("normal_force_n")) is not None else None),

@@ -96,6 +96,9 @@ VIBRATION_KEYS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("whirl_rate_rad_s", ("whirl_rate_rad_s",)),
     ("low_side_impacts_per_min", ("low_side_impacts_per_min", "low_impacts_per_min")),
     ("high_side_impacts_per_min", ("high_side_impacts_per_min", "high_impacts_per_min")),
+    ("bouncing_evidence", ("bouncing_evidence",)),
+    ("off_bottom_fraction", ("off_bottom_fraction",)),
+    ("wob_fluctuation", ("wob_fluctuation",)),
 )
 SETPOINTS_STATUS_NAME = "drill_twin: setpoints"
 #: drive/setpoints keys, SI: ``twin_time_s`` the twin time of the sample [s] (since the twin started, continuing

@@ -348,3 +348,23 @@ def test_energy_balance_of_the_axial_string_while_drilling():
     assert sliding_axially > 1000 and held > 1000, "the run must hold elements and slide them axially"
     assert work > 1e4
     assert abs(balance) <= 1e-4 * work, (balance, work)
+
+
+def test_bit_bouncing_is_the_bit_lifting_off_the_rock():
+    """Issue 18 item 5 (MODEL.md 5.2): with the axial string the classifier's bouncing is the bit off bottom while
+    drilling. The autodriller at 100 kN and 150 rpm: into a 20-MPa rock the bit stays on bottom (no bouncing); into
+    a 200-MPa rock the RGD bit's axial-torsional instability lifts it off for a large share of the time (Richard,
+    Germay & Detournay 2007: bit bouncing beside stick-slip), and the WOB fluctuates by more than its mean."""
+    verdicts = {}
+    for eps in (20e6, 200e6):
+        cfg = config(**{"string.elements": 50, "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 100e3,
+                        "sim.initial_state": "steady", "drive.rotary_speed_rpm": 150.0, "bit.rock_strength_pa": eps})
+        sim = Simulator(cfg)
+        assert sim.step(30000).ok
+        verdicts[eps] = v = sim.vibration()
+        assert v["bouncing_evidence"] == "bit_off_bottom" and v["drilling_s"] > 15.0
+    soft, hard = verdicts[20e6], verdicts[200e6]
+    print({k: (v["regime"], round(v["off_bottom_fraction"], 3), round(v["wob_fluctuation"], 2))
+           for k, v in verdicts.items()})
+    assert "bouncing" not in soft["regime"] and soft["off_bottom_fraction"] == 0.0 and soft["wob_fluctuation"] < 0.3
+    assert "bouncing" in hard["regime"] and hard["off_bottom_fraction"] > 0.3 and hard["wob_fluctuation"] > 1.0

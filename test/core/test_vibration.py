@@ -30,15 +30,17 @@ def times(t_end: float, dt: float = DT) -> np.ndarray:
 
 
 def feed(t, bit, surf=OMEGA, x=0.0, y=0.0, vx=0.0, vy=0.0, spin=None, contact=False, params=P, dt=DT,
-         arrays=False):
-    """Run a series through the njit path (vib_feed); return the metrics dict (or the (state, blocks) arrays)."""
+         arrays=False, wob=math.nan, drilling=math.nan):
+    """Run a series through the njit path (vib_feed); return the metrics dict (or the (state, blocks) arrays).
+    ``wob``, ``drilling``: the axial string's bit (NaN: the WOB imposed)."""
     n = t.shape[0]
     full = [np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy()
             for v in (bit, surf, x, y, vx, vy, bit if spin is None else spin)]
     c = np.broadcast_to(np.asarray(contact, dtype=bool), (n,)).copy()
+    axial = [np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy() for v in (wob, drilling)]
     state, blocks = vib.new_vibration_state(params)
     pv = vib.pack_vibration(params)
-    assert vib.vib_feed(state, blocks, t, np.full(n, dt), *full, c, pv) == 0
+    assert vib.vib_feed(state, blocks, t, np.full(n, dt), *full, c, *axial, pv) == 0
     if arrays:
         return state, blocks
     out = np.zeros(vib.N_OUT)
@@ -168,7 +170,7 @@ def _feed_from(state, blocks, t, bit, pv):
     n = t.shape[0]
     z = np.zeros(n)
     assert vib.vib_feed(state, blocks, t, np.full(n, DT), bit, np.full(n, OMEGA), z, z, z, z, bit,
-                        np.zeros(n, dtype=bool), pv) == 0
+                        np.zeros(n, dtype=bool), np.full(n, np.nan), np.full(n, np.nan), pv) == 0
     out = np.zeros(vib.N_OUT)
     vib.vib_metrics(state, blocks, out, pv)
     return vib.metrics_to_dict(out)
@@ -284,6 +286,54 @@ def test_impact_rates_low_and_high_side():
     assert mid["low_impacts_per_min"] == pytest.approx(30.0, rel=0.1)  # 9 or 10 onsets in 19.5 s
 
 
+def test_bit_bouncing_is_the_bit_off_bottom_while_drilling():
+    """With the axial string the bit's WOB decides bouncing (MODEL.md 5.2): off bottom (WOB 0) for 10 % of the
+    drilling time is bouncing, whatever the wall does; wall impacts alone (42/min, the seed's proxy without the
+    axial string) are reported as impact rates only."""
+    t = times(60.0)
+    lifting = pulses(t, 2.0, 0.2, 0.5)  # 0.2 s off bottom every 2 s: 10 % of the window (40, 60]
+    wob = np.where(lifting, 0.0, 50e3 * (1.0 + 0.5 * np.sin(2.0 * np.pi * t)))
+    m = feed(t, OMEGA, wob=wob, drilling=60e3)
+    assert m["regime"] == "bouncing" and m["bouncing_evidence"] == "bit_off_bottom"
+    assert m["off_bottom_fraction"] == pytest.approx(0.1, abs=2 * DT / 2.0)
+    w_in = wob[t > 40.0]
+    assert m["wob_mean_n"] == pytest.approx(w_in.mean(), rel=1e-6) and m["drilling_s"] == pytest.approx(20.0)
+    assert m["wob_fluctuation"] == pytest.approx(w_in.std() / w_in.mean(), rel=1e-6)
+    steady = feed(t, OMEGA, wob=50e3, drilling=60e3)
+    assert steady["regime"] == "normal" and steady["off_bottom_fraction"] == 0.0 and steady["wob_fluctuation"] < 1e-6
+    # wall impacts with the bit on bottom throughout: no bouncing, the rates stay
+    walls = feed(t, OMEGA, wob=50e3, drilling=60e3, **impact_series(t))
+    assert walls["impacts_per_min"] == pytest.approx(42.0) and walls["regime"] == "normal"
+    assert walls["bouncing_evidence"] == "bit_off_bottom"
+    # the same impacts with the WOB imposed (no axial string): the seed's proxy says bouncing
+    seed = feed(t, OMEGA, **impact_series(t))
+    assert seed["regime"] == "bouncing" and seed["bouncing_evidence"] == "wall_impacts"
+    assert math.isnan(seed["off_bottom_fraction"]) and seed["drilling_s"] == 0.0
+    # below the threshold: 1 % off bottom is not bouncing; at a threshold of 0.5 % it is
+    brief = np.where(pulses(t, 2.0, 0.02, 0.5), 0.0, 50e3)
+    assert feed(t, OMEGA, wob=brief, drilling=60e3)["regime"] == "normal"
+    assert feed(t, OMEGA, wob=brief, drilling=60e3, params=VibrationParams(bounce_fraction=0.005))["regime"] == \
+        "bouncing"
+
+
+def test_a_lift_off_the_rig_means_and_the_first_tag_are_no_bounce():
+    """Off bottom while the rig means it (WOB setpoint 0: drilling <= 0), then lowered back until the bit tags
+    bottom, is no bouncing: only after a tag does the time with WOB 0 count."""
+    t = times(60.0)
+    meant_off = (t > 42.0) & (t < 50.0)  # picked up: setpoint 0
+    returning = (t >= 50.0) & (t < 52.0)  # setpoint back, the bit still travelling down to bottom
+    wob = np.where(meant_off | returning, 0.0, 40e3)
+    m = feed(t, OMEGA, wob=wob, drilling=np.where(meant_off, 0.0, 60e3))
+    assert m["off_bottom_fraction"] == 0.0 and m["regime"] == "normal"
+    assert m["drilling_s"] == pytest.approx(20.0 - 10.0, abs=2 * DT)
+    # an off_bottom start: the bit lowered for 5 s before it first tags, then on bottom
+    start = feed(t, OMEGA, wob=np.where(t < 45.0, 0.0, 40e3), drilling=60e3)
+    assert start["off_bottom_fraction"] == 0.0 and start["regime"] == "normal"
+    # the same WOB after a tag (the bit had been on bottom before t = 42): that is off-bottom time
+    late = feed(t, OMEGA, wob=np.where((t > 42.0) & (t < 52.0), 0.0, 40e3), drilling=60e3)
+    assert late["off_bottom_fraction"] == pytest.approx(0.5, abs=2 * DT / 20.0) and late["regime"] == "bouncing"
+
+
 def test_permanent_contact_and_chatter_are_not_bouncing():
     t = times(30.0)
     rest = feed(t, OMEGA, contact=True, y=-DELTA)
@@ -378,7 +428,7 @@ def test_njit_path_and_python_wrapper_agree():
     state, blocks = vib.new_vibration_state(P)
     pv = vib.pack_vibration(P)
     vib.vib_feed(state, blocks, t, np.full(t.size, DT), s["bit"], s["surf"], s["x"], s["y"], s["vx"], s["vy"],
-                 s["spin"], s["contact"], pv)
+                 s["spin"], s["contact"], np.full(t.size, np.nan), np.full(t.size, np.nan), pv)
     ref = np.zeros(vib.N_OUT)
     assert vib.vib_metrics(state, blocks, ref, pv) == 3
     np.testing.assert_array_equal(got, ref)
@@ -409,7 +459,8 @@ c = np.mod(t, 0.7) < 0.1
 state, blocks = vib.new_vibration_state(vib.VibrationParams())
 pv = vib.pack_vibration(vib.VibrationParams())
 vib.vib_feed(state, blocks, t, np.full(t.size, 0.01), 10.47 * (1 + 0.9 * np.sin(t)), np.full(t.size, 10.47),
-             0.03 * np.cos(t), 0.03 * np.sin(t), -0.03 * np.sin(t), 0.03 * np.cos(t), np.full(t.size, 10.47), c, pv)
+             0.03 * np.cos(t), 0.03 * np.sin(t), -0.03 * np.sin(t), 0.03 * np.cos(t), np.full(t.size, 10.47), c,
+             np.full(t.size, np.nan), np.full(t.size, np.nan), pv)
 out = np.zeros(vib.N_OUT)
 vib.vib_metrics(state, blocks, out, pv)
 print(json.dumps([v if np.isfinite(v) else None for v in out.tolist()]))
@@ -436,7 +487,8 @@ def test_batch_layout_rows_are_independent_scenarios():
     t = times(15.0)
     for i, speed in enumerate((OMEGA, 0.0, OMEGA)):
         vib.vib_feed(state[i], blocks[i], t, np.full(t.size, DT), np.full(t.size, speed), np.full(t.size, OMEGA),
-                     *(np.zeros(t.size),) * 4, np.full(t.size, speed), np.zeros(t.size, dtype=bool), pv)
+                     *(np.zeros(t.size),) * 4, np.full(t.size, speed), np.zeros(t.size, dtype=bool),
+                     *(np.full(t.size, np.nan),) * 2, pv)
     out = np.zeros(vib.N_OUT)
     assert [vib.vib_metrics(state[i], blocks[i], out, pv) for i in range(3)] == [0, 1, 0]
 

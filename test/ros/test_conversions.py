@@ -123,6 +123,7 @@ def test_fields_map_the_snapshot(snap):
     values = kv(msgs["vibration/state"])
     assert list(values) == ["regime", "settled", "settling", "since_change_s", "stick_slip_severity", "stick_time_fraction", "whirl",
                             "whirl_rate_rad_s", "low_side_impacts_per_min", "high_side_impacts_per_min",
+                            "bouncing_evidence", "off_bottom_fraction", "wob_fluctuation",
                             "normal_force_n", "friction_force_n", "in_contact", "drive"]
     assert values["drive"] == "pi+softspeed"  # the drive the verdict assumes (MODEL.md 3.8)
     assert float(values["stick_slip_severity"]) == 0.25 and float(values["high_side_impacts_per_min"]) == 2.0

@@ -177,6 +177,10 @@ function renderMetrics(f) {
   setText("m-severity", fmt(v.severity, 2));
   setText("m-stuck", v.stuck_fraction === null ? "n/a" : fmt(100 * v.stuck_fraction, 0) + " %");
   setText("m-impacts", `${fmt(v.impacts_low_per_min, 1)} / ${fmt(v.impacts_high_per_min, 1)} /min`);
+  // bit bouncing: the bit off bottom while drilling (the axial string), else the seed's wall-impact proxy
+  setText("m-bounce", v.off_bottom_fraction === null || v.off_bottom_fraction === undefined
+    ? (v.bouncing_evidence === "wall_impacts" ? "WOB imposed: wall impacts decide" : "n/a")
+    : `off bottom ${fmt(100 * v.off_bottom_fraction, 1)} %, WOB ±${fmt(100 * v.wob_fluctuation, 0)} %`);
   setText("m-whirl", v.whirl + (v.whirl_rate_rpm === null ? "" : ` (${fmt(v.whirl_rate_rpm, 0)} rpm)`));
   setText("m-force", f.force_kn ? fmt(Math.hypot(f.force_kn[0], f.force_kn[1]), 2) + " kN" : "no contact");
   const sp = f.setpoints;
