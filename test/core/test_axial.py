@@ -352,19 +352,22 @@ def test_energy_balance_of_the_axial_string_while_drilling():
 
 def test_bit_bouncing_is_the_bit_lifting_off_the_rock():
     """Issue 18 item 5 (MODEL.md 5.2): with the axial string the classifier's bouncing is the bit off bottom while
-    drilling. The autodriller at 100 kN and 150 rpm: into a 20-MPa rock the bit stays on bottom (no bouncing); into
-    a 200-MPa rock the RGD bit's axial-torsional instability lifts it off for a large share of the time (Richard,
-    Germay & Detournay 2007: bit bouncing beside stick-slip), and the WOB fluctuates by more than its mean."""
+    drilling. The autodriller at 100 rpm into a 200-MPa rock, N = 100: at 60 kN the bit stays on bottom (no
+    bouncing); at 150 kN the RGD bit's axial-torsional instability lifts it off for about half the drilling time
+    (Richard, Germay & Detournay 2007: bit bouncing beside stick-slip) and the WOB fluctuates by more than its mean.
+    Converged in the element count: off bottom 0.566 / 0.578 / 0.520 at N = 100 / 200 / 400, and 0 at 60 kN for
+    each (MODEL.md 5.2; at N = 50 the chain's axial cut-off, 2 c_a/dl = 16 Hz, is near the blades' 8-Hz passing and
+    the bit bounced at 100 kN where the finer strings do not)."""
     verdicts = {}
-    for eps in (20e6, 200e6):
-        cfg = config(**{"string.elements": 50, "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 100e3,
-                        "sim.initial_state": "steady", "drive.rotary_speed_rpm": 150.0, "bit.rock_strength_pa": eps})
+    for wob in (60e3, 150e3):
+        cfg = config(**{"string.elements": 100, "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": wob,
+                        "sim.initial_state": "steady", "drive.rotary_speed_rpm": 100.0, "bit.rock_strength_pa": 200e6})
         sim = Simulator(cfg)
         assert sim.step(30000).ok
-        verdicts[eps] = v = sim.vibration()
+        verdicts[wob] = v = sim.vibration()
         assert v["bouncing_evidence"] == "bit_off_bottom" and v["drilling_s"] > 15.0
-    soft, hard = verdicts[20e6], verdicts[200e6]
+    light, heavy = verdicts[60e3], verdicts[150e3]
     print({k: (v["regime"], round(v["off_bottom_fraction"], 3), round(v["wob_fluctuation"], 2))
            for k, v in verdicts.items()})
-    assert "bouncing" not in soft["regime"] and soft["off_bottom_fraction"] == 0.0 and soft["wob_fluctuation"] < 0.3
-    assert "bouncing" in hard["regime"] and hard["off_bottom_fraction"] > 0.3 and hard["wob_fluctuation"] > 1.0
+    assert "bouncing" not in light["regime"] and light["off_bottom_fraction"] == 0.0 and light["wob_fluctuation"] < 0.3
+    assert "bouncing" in heavy["regime"] and heavy["off_bottom_fraction"] > 0.3 and heavy["wob_fluctuation"] > 1.0
