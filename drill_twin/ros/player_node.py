@@ -7,7 +7,6 @@ code 2. See docs/ROS.md.
 """
 from __future__ import annotations
 
-import signal
 import threading
 from typing import Callable
 
@@ -21,6 +20,7 @@ from .params_bridge import declare_settings, unknown_overrides
 from .sim_support import StartupError, settings_usage, wants_help
 from .player import Player, PlayerSettings
 from .flat_settings import read_flat_settings
+from .shutdown import stop_on_signals
 
 NODE_NAME = "drill_twin_player"
 
@@ -57,21 +57,6 @@ def play(node: PlayerNode, stop: threading.Event) -> None:
     finally:
         executor.remove_node(node)
         executor.shutdown()
-
-
-def stop_on_signals() -> tuple[threading.Event, Callable[[], None]]:
-    """An event set by SIGINT/SIGTERM (instead of rclpy's handlers, which would invalidate the context while the
-    playback thread publishes), and a function that restores the previous handlers."""
-    stop = threading.Event()
-    if threading.current_thread() is not threading.main_thread():  # only the main thread may set handlers
-        return stop, lambda: None
-    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-
-    def restore() -> None:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-
-    return stop, restore
 
 
 def main(args=None) -> int:

@@ -7,8 +7,6 @@ Parameters, rules and measurements: docs/ROS.md.
 """
 from __future__ import annotations
 
-import signal
-import threading
 import time
 
 import rclpy
@@ -22,6 +20,7 @@ from .params_bridge import declare_settings, unknown_overrides
 from .sim_support import StartupError, settings_usage, wants_help
 from .recorder import Recorder, RecordingReport
 from .recorder_settings import RecorderSettings
+from .shutdown import stop_on_signals
 
 NODE_NAME = "drill_twin_recorder"
 
@@ -76,9 +75,7 @@ def main(args=None) -> int:
     # Our own SIGINT/SIGTERM handling: rclpy's would invalidate the context before the file is finished and the
     # summary line logged. The flag is seen within one spin_once timeout.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop, _ = stop_on_signals()
     node, rc = None, 0
     try:
         node = RecorderNode()

@@ -19,7 +19,6 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
-import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -45,8 +44,11 @@ from ..core.settings import flatten_mapping, iter_settings, replace_dotted, sett
 from . import conversions as C
 from .params_bridge import declare_settings, read_settings, unknown_overrides, values_of
 from .sim_support import settings_usage, wants_help
+from .shutdown import stop_on_signals
 
 NODE_NAME = "stickslip_controller"
+#: The spin loop polls the stop event (SIGINT/SIGTERM, shutdown.py) at least this often [s].
+SPIN_TIMEOUT_S = 0.05
 STATUS_TOPIC = "controller/status"
 STATUS_NAME = "stickslip_controller: status"
 MEASUREMENT_TOPIC = "drive/joint_states"
@@ -304,22 +306,23 @@ def main(args=None) -> int:
         print(settings_usage(NODE_NAME, "Stick-slip mitigation controller on the twin's topics (docs/CONTROL.md).",
                              ControllerNodeSettings()) + "\n" + "\n".join(gains))
         return 0
-    # Our own SIGINT/SIGTERM handling: the context must still be up after Ctrl-C to hand the drive back.
+    # Our own SIGINT/SIGTERM handling: the context must still be up after Ctrl-C to hand the drive back, and the
+    # signal must not arrive as an exception inside an rclpy call (shutdown.py); a second Ctrl-C sets it again.
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    stop, _ = stop_on_signals()
     node, rc = None, 0
     try:
         node = StickSlipControllerNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: BLE001 - e.g. a bad parameter at start-up
         rclpy.logging.get_logger(NODE_NAME).fatal(f"cannot start the controller: {exc}")
         rc = 1
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()  # hands back while the context is still up
         rclpy.try_shutdown()
