@@ -14,7 +14,7 @@ seen by both processes at once is the machine, not the twin.
 The twin runs in this process (its own Context and domain id); the listener is a child process with raw
 subscriptions, so its deserialisation does not compete with the twin for the GIL.
 
-Usage: python benchmarks/bench_sim_node.py [--duration 60] [--probe-s 3] [--domain-id 91]
+Usage: python benchmarks/bench_sim_node.py [--duration 60] [--probe-s 3] [--domain-id 91] [--set KEY=VALUE ...]
 """
 from __future__ import annotations
 
@@ -248,6 +248,8 @@ def main() -> None:
     ap.add_argument("--thread-priority", type=int, default=None,
                     help="the node's thread_priority (default: the node's own default, SCHED_FIFO 50)")
     ap.add_argument("--no-sweep", action="store_true", help="skip the pacing phases and the real_time_factor sweep")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE", default=[],
+                    help="override a setting of the twin, e.g. --set hoist.mode=autodriller (repeatable)")
     ap.add_argument("--listener", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.listener:
@@ -261,7 +263,9 @@ def main() -> None:
     from drill_twin.core.settings import replace_dotted
     from drill_twin.ros.sim_node import SimNode
 
-    cfg = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 5000.0})
+    from drill_twin.config_io import parse_set
+
+    cfg = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 5000.0, **parse_set(args.set)})
     ctx = Context()
     rclpy.init(context=ctx, domain_id=args.domain_id)
     child = Child(args.domain_id)
