@@ -116,10 +116,11 @@ class DashboardModel:
         self._last_t: float | None = None
         self._cleared = False
         self._latest: dict[str, Any] = {"force_kn": None, "vibration": None, "string": None, "setpoints": None,
-                                        "loop": None, "geometry": None}
+                                        "loop": None, "geometry": None, "drilling": None}
         self._events: list[dict[str, Any]] = []
         self._last_msg_wall: float | None = None
         self._string_wall: float | None = None
+        self._drilling_wall: float | None = None
         self.frames = 0
 
     # -- feeders (executor thread) ---------------------------------------------------------------------------------
@@ -206,6 +207,22 @@ class DashboardModel:
             self._latest["string"] = string_profile(list(velocities_rad_s), list(names), geo.get("pipe_length_m"))
             self._string_wall = self._clock()
 
+    def set_drilling(self, values: Mapping[str, str]) -> None:
+        """``drilling/state`` (the axial string): what a driller's display shows, in its units (kN, kN m, m/h, m)."""
+        v = dict(values)
+
+        def num(key: str, scale: float = 1.0) -> float | None:
+            x = _finite(v.get(key))
+            return None if x is None else x * scale
+
+        with self._lock:
+            self._latest["drilling"] = {
+                "hook_load_kn": num("hook_load_n", 1e-3), "wob_kn": num("wob_n", 1e-3),
+                "torque_on_bit_knm": num("torque_on_bit_n_m", 1e-3), "rop_m_h": num("rop_m_s", 3600.0),
+                "bit_depth_m": num("bit_depth_m"), "hole_depth_m": num("hole_depth_m"),
+                "block_position_m": num("block_position_m"), "on_bottom": v.get("on_bottom") in ("1", "1.0", "true")}
+            self._drilling_wall = self._clock()
+
     def set_config(self, yaml_text: str) -> None:
         """``twin/config`` (latched): the geometry to draw. A text that is not a configuration is ignored."""
         try:
@@ -249,8 +266,11 @@ class DashboardModel:
         now = self._clock()
         age = None if self._last_msg_wall is None else now - self._last_msg_wall
         s_age = None if self._string_wall is None else now - self._string_wall
+        d_age = None if self._drilling_wall is None else now - self._drilling_wall
         return {"age_s": age, "stale": age is None or age > self.stale_s,
-                "string_age_s": s_age, "string_stale": s_age is None or s_age > max(self.stale_s, 2.0)}
+                "string_age_s": s_age, "string_stale": s_age is None or s_age > max(self.stale_s, 2.0),
+                # drilling/state comes with the string samples (the axial string only): none for a while = none
+                "drilling_stale": d_age is None or d_age > max(self.stale_s, 2.0)}
 
     def _frame(self, rows: list, orbit: list, kind: str) -> dict[str, Any]:
         frame = {"type": kind, "controls": self.controls, "history_s": self.history_s, "trail_s": self.trail_s,

@@ -64,6 +64,7 @@ class DashboardNode(Node):
         self._feed.add(types["contact/wrench"], "contact/wrench", self._on_contact, qos, latest_only=True)
         self._feed.add(types["vibration/state"], "vibration/state", self._on_vibration, qos, latest_only=True)
         self._feed.add(STRING_TOPIC[1], STRING_TOPIC[0], self._on_string, qos, latest_only=True)
+        self._feed.add(C.DRILLING_TOPIC[1], C.DRILLING_TOPIC[0], self._on_drilling, qos, latest_only=True)
         self.create_timer(0.5 / s.update_rate_hz, self._feed.drain)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -106,6 +107,11 @@ class DashboardNode(Node):
             if st.name == C.VIBRATION_STATUS_NAME:
                 self.model.set_vibration(int.from_bytes(st.level, "little") if isinstance(st.level, bytes)
                                          else int(st.level), st.message, _status_values(st))
+
+    def _on_drilling(self, m) -> None:
+        for st in m.status:
+            if st.name == C.DRILLING_STATUS_NAME:
+                self.model.set_drilling(_status_values(st))
 
     def _on_string(self, m) -> None:
         self.model.set_string(list(m.velocity), list(m.name))

@@ -20,6 +20,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from drill_twin.config_io import dump_yaml  # noqa: E402
+from drill_twin.core import rotor as R  # noqa: E402
 from drill_twin.core.params import Config  # noqa: E402
 from drill_twin.dashboard.model import DashboardModel, geometry_from_config, page_units, string_profile  # noqa: E402
 from drill_twin.dashboard.server import DashboardError, parse_request  # noqa: E402
@@ -383,6 +384,45 @@ def test_string_profile_from_string_joint_states(ros):
         ros.destroy_publisher(pub)
         ros.destroy_publisher(cfg)
         ros.remove(dash)
+
+
+def test_the_drilling_panel_from_drilling_state(ros):
+    """Issue 18 item 6: the page shows hook load, WOB, ROP and depth from drilling/state (the axial string), built
+    here by the twin's own conversion from a drilling simulator's snapshot; nothing (``drilling`` None) until the
+    topic comes, and stale when it stops."""
+    from drill_twin.core.simulator import Simulator
+
+    cfg = replace_dotted_cfg({"string.scheme": "chain", "string.elements": 20, "hoist.mode": "autodriller",
+                              "bit.model": "rgd", "bit.wob_n": 60e3, "sim.initial_state": "steady"})
+    sim = Simulator(cfg)
+    assert sim.step(2000).ok
+    snap = sim.snapshot()
+    dash = ros.add(DashboardNode(context=ros.context, namespace="/drl",
+                                 parameter_overrides=[Parameter("port", value=0), Parameter("stale_s", value=1.0)]))
+    pub = ros.probe.create_publisher(C.DRILLING_TOPIC[1], "/drl/" + C.DRILLING_TOPIC[0], 10)
+    try:
+        assert frames_of(ws_collect(dash.server.url, 0.3))[-1]["drilling"] is None  # absent until published
+        assert wait_until(lambda: pub.get_subscription_count() > 0, 3.0)
+        pub.publish(C.drilling_state(snap, "w", C.stamp_from_ns(10**9)))
+        assert wait_until(lambda: frames_of(ws_collect(dash.server.url, 0.2))[-1]["drilling"] is not None, 3.0)
+        f = frames_of(ws_collect(dash.server.url, 0.2))[-1]
+        d = f["drilling"]
+        assert not f["drilling_stale"]
+        assert d["hook_load_kn"] == pytest.approx(snap["hook_load_n"] / 1e3, rel=1e-6)
+        assert d["wob_kn"] == pytest.approx(snap.outputs[R.O_WOB] / 1e3, rel=1e-6) and d["wob_kn"] > 30.0
+        assert d["rop_m_h"] == pytest.approx(snap["rop_m_s"] * 3600.0, rel=1e-6, abs=1e-9)
+        assert d["bit_depth_m"] == pytest.approx(snap["bit_depth_m"], rel=1e-6)
+        assert d["hole_depth_m"] == pytest.approx(snap["hole_depth_m"], rel=1e-6) and d["on_bottom"]
+        assert wait_until(lambda: frames_of(ws_collect(dash.server.url, 0.2))[-1]["drilling_stale"], 5.0)
+    finally:
+        ros.destroy_publisher(pub)
+        ros.remove(dash)
+
+
+def replace_dotted_cfg(dotted: dict) -> Config:
+    from drill_twin.core.settings import replace_dotted
+
+    return replace_dotted(Config(), dotted)
 
 
 def replace_pipe(length_m: float) -> Config:

@@ -183,12 +183,27 @@ function renderMetrics(f) {
     : `off bottom ${fmt(100 * v.off_bottom_fraction, 1)} %, WOB ±${fmt(100 * v.wob_fluctuation, 0)} %`);
   setText("m-whirl", v.whirl + (v.whirl_rate_rpm === null ? "" : ` (${fmt(v.whirl_rate_rpm, 0)} rpm)`));
   setText("m-force", f.force_kn ? fmt(Math.hypot(f.force_kn[0], f.force_kn[1]), 2) + " kN" : "no contact");
+  renderDrilling(f);
   const sp = f.setpoints;
   if (sp) {
     setText("sp-rpm", `${fmt(sp.rotary_speed_rpm, 1)} / ${fmt(sp.target_rotary_speed_rpm, 1)} rpm`);
     setText("sp-wob", `${fmt(sp.wob_kn, 1)} / ${fmt(sp.target_wob_kn, 1)} kN`);
     setText("sp-rejected", String(sp.rejected) + (sp.command_timeout ? " (command timeout: WOB off)" : ""));
   }
+}
+
+function renderDrilling(f) {
+  // drilling/state (the axial string): the driller's numbers; "no axial string" when the twin sends none
+  const d = f.drilling, live = d && !f.drilling_stale;
+  document.getElementById("drilling").dataset.state = live ? "live" : (d ? "stale" : "absent");
+  if (!live) {
+    for (const id of ["d-hook", "d-wob", "d-rop", "d-depth"]) setText(id, d ? "stale" : "n/a (WOB imposed)");
+    return;
+  }
+  setText("d-hook", `${fmt(d.hook_load_kn, 1)} kN`);
+  setText("d-wob", `${fmt(d.wob_kn, 1)} kN / ${fmt(d.torque_on_bit_knm, 2)} kN·m`);
+  setText("d-rop", `${fmt(d.rop_m_h, 1)} m/h` + (d.on_bottom ? "" : " (off bottom)"));
+  setText("d-depth", `${fmt(d.bit_depth_m, 2)} / ${fmt(d.hole_depth_m, 2)} m`);
 }
 
 function drawHole(g, W, H, cx, cy, rh, clear, s, Y) {
