@@ -3,7 +3,7 @@
 Also times a 40 x 40 map of 60-s scenarios of the shipped default (distributed string: target <= 240 s wall on
 2 cores; lumped: <= 60 s) unless
 --no-map, and prints the peak memory of a 100 x 100 grid's bookkeeping (--grid100).
-Usage: python benchmarks/bench_batch.py [--scenarios N] [--seconds S] [--no-map]
+Usage: python benchmarks/bench_batch.py [--scenarios N] [--seconds S] [--no-map] [--set KEY=VALUE ...]
 """
 from __future__ import annotations
 
@@ -20,6 +20,8 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per scenario")
     ap.add_argument("--no-map", action="store_true")
     ap.add_argument("--grid100", action="store_true", help="also run a 100 x 100 grid (10-s cells) for peak memory")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE", default=[],
+                    help="override a setting of the shipped default, e.g. --set hoist.mode=autodriller (repeatable)")
     args = ap.parse_args()
     import numba
 
@@ -27,7 +29,9 @@ def main() -> None:
     from drill_twin.core.batch import run_batch
     from drill_twin.core.simulator import Simulator
 
-    base = load_config()  # the shipped default: build_hold_65, T_z from torque-drag
+    from drill_twin.config_io import parse_set
+
+    base = load_config(overrides=parse_set(args.set))  # the shipped default: build_hold_65, T_z from torque-drag
     rng = np.random.default_rng(0)
     from drill_twin.core.settings import replace_dotted
 
