@@ -422,12 +422,11 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
         return 0.0, hold(load, rho_s * tf)
     a = abs(wf)
     sg = 1.0 if wf > 0.0 else -1.0
-    if newtonian:  # sliding fast enough that the weakening has gone (g x >= 40): the balance is linear, solved once
-        x = (z2 * a - tf) / (z2 + c)
-        if WEAKENING_GONE <= x * g and x < a:
-            return sg * x, sg * tf
+    x_lin = (z2 * a - tf) / (z2 + c)  # the root with the dynamic friction and a Newtonian mud
+    if newtonian and WEAKENING_GONE <= x_lin * g and x_lin < a:  # the weakening has gone there: it is the root
+        return sg * x_lin, sg * tf
     lo, hi = 0.0, a
-    x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, (z2 * a - tf) / (z2 + c))
+    x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
     tol = 1e-12 * (z2 * a + rho_s * tf)  # the balance's residual [N m] taken as converged: 1e-12 of its scale
     e = 1.0
     for _ in range(60):

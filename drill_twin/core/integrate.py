@@ -109,6 +109,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     ad = np.empty(n_el + 1)
     au = np.empty(n_el + 1)
     slot = np.empty(n_el + 1, dtype=np.int64)
+    autodriller = pa != 0 and int(p[pa + AX.AP_MODE]) == AX.HOIST_AUTODRILLER
     for k in range(n_steps):
         for i in range(n_head):
             prev[i] = s[i]
@@ -139,7 +140,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
             wob, drilling = np.nan, np.nan  # the WOB imposed: no bit evidence
             if pa != 0:  # the axial string's bit force (at the step's start) and whether the rig means it on bottom
                 wob = o[O_WOB]
-                drilling = u[U_WOB] if int(p[pa + AX.AP_MODE]) == AX.HOIST_AUTODRILLER else (
+                drilling = u[U_WOB] if autodriller else (
                     1.0 if u[U_BLOCKV] >= 0.0 else 0.0)  # block_velocity: on bottom unless the block is picked up
             vib_update(vstate, vblocks, (step0 + k + 1) * dt, dt, s[S_W], s[S_WTD], x, y, s[S_VX], s[S_VY],
                        s[S_W], x * x + y * y > delta * delta, wob, drilling, pv)

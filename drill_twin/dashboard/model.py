@@ -220,7 +220,7 @@ class DashboardModel:
                 "hook_load_kn": num("hook_load_n", 1e-3), "wob_kn": num("wob_n", 1e-3),
                 "torque_on_bit_knm": num("torque_on_bit_n_m", 1e-3), "rop_m_h": num("rop_m_s", 3600.0),
                 "bit_depth_m": num("bit_depth_m"), "hole_depth_m": num("hole_depth_m"),
-                "block_position_m": num("block_position_m"), "on_bottom": v.get("on_bottom") in ("1", "1.0", "true")}
+                "block_position_m": num("block_position_m"), "on_bottom": v.get("on_bottom") == "true"}
             self._drilling_wall = self._clock()
 
     def set_config(self, yaml_text: str) -> None:
