@@ -236,6 +236,17 @@ def test_rgd_steady_drilling_matches_the_closed_form():
 N_EL_E = 20
 
 
+def _axial_layout(p):
+    """(axial parameter block start, element masses (N), axial spring stiffnesses (N+1: hook first, BHA last),
+    element weights along the hole (N), axial state block start, its scalar block start) of the N_EL_E-element
+    axial chain with packed parameters ``p`` (distributed.rhs_axial's offsets)."""
+    n = N_EL_E
+    pa = int(p[R.P_AX])
+    am = pa + AX.N_AX_SCALAR_PARAM
+    sa = R.N_STATE + 2 * n
+    return pa, p[am:am + n], p[am + n:am + 2 * n + 1], p[am + 2 * n + 1:am + 3 * n + 1], sa, sa + 2 * n
+
+
 def _axial_energy(s, p, sim) -> float:
     """Energy [J] of the axial-torsional chain at kernel state ``s``: the BHA's rotation and lateral motion
     (test_friction._bha_energy), the elements' 1/2 J w^2 and the torsional springs', the elements' and the BHA's
@@ -244,11 +255,7 @@ def _axial_energy(s, p, sim) -> float:
     from test_friction import _bha_energy
 
     n = N_EL_E
-    pa = int(p[R.P_AX])
-    am = pa + AX.N_AX_SCALAR_PARAM
-    mass, ka, grav = p[am:am + n], p[am + n:am + 2 * n + 1], p[am + 2 * n + 1:am + 3 * n + 1]
-    sa = R.N_STATE + 2 * n
-    b = sa + 2 * n
+    pa, mass, ka, grav, sa, b = _axial_layout(p)
     u, v = s[sa:sa + n], s[sa + n:sa + 2 * n]
     zb, vb, zblk = s[b + AX.AS_ZB], s[b + AX.AS_VB], s[b + AX.AS_ZBLK]
     el = D.string_elements(sim.config)
@@ -270,11 +277,7 @@ def _axial_powers(s, u, p, sim, ds, o) -> tuple[float, float]:
 
     n = N_EL_E
     D.rhs(s, u, p, ds, o)
-    pa = int(p[R.P_AX])
-    am = pa + AX.N_AX_SCALAR_PARAM
-    mass, ka, grav = p[am:am + n], p[am + n:am + 2 * n + 1], p[am + 2 * n + 1:am + 3 * n + 1]
-    sa = R.N_STATE + 2 * n
-    b = sa + 2 * n
+    pa, mass, ka, grav, sa, b = _axial_layout(p)
     springs = D.spring_torques(s[:R.N_STATE + 2 * n], p)
     w_el = s[R.N_STATE + n:R.N_STATE + 2 * n]
     j_el = p[D.P_EL:D.P_EL + n]
