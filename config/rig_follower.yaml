@@ -97,6 +97,7 @@
       autodriller_kp_m_s_n: 1.0e-06  # autodriller WOB loop: block speed per N of WOB error (time constant 1/(kp k_string): 7 s on 5000 m of 5-in pipe); a finite value in [0, 0.01] m/(s*N)
       rop_window_s: 10.0  # rate of penetration = the hole drilled over this window / the window (a rig's ROP display averages likewise); a finite value in [0.1, 3600] s
       autodriller_ki_m_s2_n: 5.0e-08  # autodriller integral gain (the ROP it settles at; zero at ki/kp = 0.05 1/s); a finite value in [0, 0.01] m/(s^2*N)
+      lengthen_every_m: 1.0  # the string lengthens by the hole drilled each time the hole is this much deeper than the string is long (pipe added at the top, MODEL.md 9.8; 0 = the string keeps pipe.length_m); a finite value in [0, 1000] m
     controller:
       impedance_n_m_s_rad: 0.0  # Z the controller matches; 0 = the pipe's J_p sqrt(G rho) (510 for 5-in pipe); a finite value in [0, 1e+06] N*m*s/rad
       period_s: 0.0  # stick-slip period the controller is tuned to; 0 = 2 pi/w_1 of the string with the top fixed (the node: estimated from the surface torque); a finite value in [0, 100] s

@@ -78,7 +78,12 @@ AS_ZB, AS_VB, AS_ZBLK, AS_VBLK, AS_INT, AS_PHISW, AS_ZSW, AS_DEEP = range(8)
 N_AX_SCALAR_STATE = 8
 AX_SCALAR_STATE_NAMES = ("bit_z_m", "bit_axial_speed_m_s", "block_position_m", "block_velocity_m_s",
                          "autodriller_integral_n_s", "swept_angle_rad", "swept_bit_z_m", "hole_bottom_z_m")
-# ... then the rock surface: the previous pass (M cells), the last cut (M cells).
+# ... then the rock surface: the previous pass (M cells), the last cut (M cells), then the string's lengthening
+# (MODEL.md 9.8; zero rate, changed between steps by Simulator): the pipe added to pipe.length_m [m] and the sum of
+# the block's coordinate shifts [m] (the rig's block position = block_position_m + it).
+AT_ADDED, AT_BLOCK_SHIFT = range(2)
+N_AX_TAIL = 2
+AX_TAIL_NAMES = ("added_pipe_m", "block_shift_m")
 
 # --- axial parameters, after the torsional element arrays ------------------------------------------------------------
 (AP_MODE, AP_KTOP, AP_MB, AP_GB, AP_CB, AP_KBHA, AP_WF, AP_KC, AP_TCW, AP_TFW, AP_SECTOR, AP_NCELL, AP_KP, AP_KI,
@@ -98,6 +103,11 @@ def layout(n, n_state_tors, n_param_tors, ncell):
 
 def state_size(n: int, ncell: int) -> int:
     """Entries of the axial state block."""
+    return 2 * n + N_AX_SCALAR_STATE + 2 * ncell + N_AX_TAIL
+
+
+def tail_start(n: int, ncell: int) -> int:
+    """Offset of the lengthening entries (AT_*) in the axial state block."""
     return 2 * n + N_AX_SCALAR_STATE + 2 * ncell
 
 

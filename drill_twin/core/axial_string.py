@@ -72,20 +72,21 @@ class AxialElements:
         return float(self.gravity_n.sum() + self.bha_gravity_n)
 
 
-def _tangents(cfg: Config, md_m: np.ndarray) -> np.ndarray:
+def _tangents(cfg: Config, md_m: np.ndarray, drilled_m: float = 0.0) -> np.ndarray:
     """Unit tangents (n, 3) (north, east, down) of the hole at ``md_m``: the survey's, or without one a straight
-    hole at the BHA's inclination."""
+    hole at the BHA's inclination (``drilled_m``: coupling.survey_for's)."""
     from .coupling import survey_for
 
-    survey = survey_for(cfg)
+    survey = survey_for(cfg, drilled_m)
     if survey is None:
         a = math.radians(cfg.well.inclination_deg)
         return np.tile([math.sin(a), 0.0, math.cos(a)], (md_m.shape[0], 1))
     return survey.points_at(np.minimum(md_m, survey.td_md_m))[1]
 
 
-def axial_elements(cfg: Config, depth_m: np.ndarray, length_m: float) -> AxialElements:
-    """The axial constants of the elements centred at ``depth_m`` (N,) [m], each ``length_m`` long (MODEL.md 9.1)."""
+def axial_elements(cfg: Config, depth_m: np.ndarray, length_m: float, drilled_m: float = 0.0) -> AxialElements:
+    """The axial constants of the elements centred at ``depth_m`` (N,) [m], each ``length_m`` long (MODEL.md 9.1);
+    ``drilled_m``: of ``pipe.length_m``, the length the string has drilled (coupling.survey_for, MODEL.md 9.8)."""
     p, b, w = cfg.pipe, cfg.bha, cfg.well
     n = depth_m.shape[0]
     e = b.youngs_modulus_pa  # the pipe's steel: the torque-drag's E too
@@ -95,10 +96,10 @@ def axial_elements(cfg: Config, depth_m: np.ndarray, length_m: float) -> AxialEl
     k = np.full(n + 1, e * area / length_m)
     k[-1] = 2.0 * e * area / length_m
     k[0] = 1.0 / (1.0 / line_stiffness_n_m(cfg) + length_m / (2.0 * e * area))
-    t_c = _tangents(cfg, depth_m)
+    t_c = _tangents(cfg, depth_m, drilled_m)
     inc = np.arccos(np.clip(t_c[:, 2], -1.0, 1.0))
-    t_a = _tangents(cfg, depth_m - length_m / 2.0)
-    t_b = _tangents(cfg, depth_m + length_m / 2.0)
+    t_a = _tangents(cfg, depth_m - length_m / 2.0, drilled_m)
+    t_b = _tangents(cfg, depth_m + length_m / 2.0, drilled_m)
     d = t_b - t_a  # the soft string's t2 - t1 over the element
     t_mid = t_a + t_b
     t_mid /= np.linalg.norm(t_mid, axis=1, keepdims=True)
@@ -175,8 +176,74 @@ def static_state(cfg: Config, ax: AxialElements, wob_n: float, phi_rad: float, o
         kc = rgd_constants(cfg)
         bottom = zb - max(wob - kc["wf_n"], 0.0) / kc["kc_n_m"]
     out[b + AX.AS_DEEP] = bottom
-    out[b + AX.N_AX_SCALAR_STATE:] = bottom
+    out[b + AX.N_AX_SCALAR_STATE:AX.tail_start(n, ncell)] = bottom
     return out
+
+
+def _extended(x_new: np.ndarray, x: np.ndarray, y: np.ndarray, above) -> np.ndarray:
+    """y at ``x_new``: linear between the points (x, y) (x increasing from 0), ``above(x)`` where x < 0."""
+    out = np.interp(x_new, x, y)
+    up = x_new < 0.0
+    out[up] = above(x_new[up])
+    return out
+
+
+def lengthened_state(s: np.ndarray, n: int, el_old, el_new, ax_old: AxialElements, ax_new: AxialElements,
+                     added_m: float) -> np.ndarray:
+    """The kernel state ``s`` (torsional 9 + 2N entries, then the axial block) of the string whose layout was
+    ``el_old``/``ax_old``, carried over to the string ``added_m`` [m] longer (``el_new``/``ax_new``, the same N
+    elements): the pipe is added at the top (MODEL.md 9.8).
+
+    Every field is a function of the old string's material coordinate sigma (0 at its top, L at the bit); the new
+    element j sits at sigma_j = (j + 1/2) dl' - added. Inside the old string the fields are linear between the
+    top (the top drive, the material top of the axial string), the element centres and the BHA; on the added pipe
+    (sigma < 0) the twist carries the top torque T (phi = phi_td - sigma T/GJ), the axial strain the hook tension
+    plus the added pipe's weight (u = u(0) - (T_h |sigma| + g sigma^2/2)/EA), the speeds are the top's. The top
+    drive turns to phi_td + added T/GJ (the top torque is unchanged), the block is placed where the line carries
+    T_h plus the change of the string's weight along the hole (the hook takes it at once, so that the
+    autodriller's WOB, the off-bottom hook load minus the hook load, carries on unchanged), and the axial
+    coordinates shift by -added (the bit, the rock surface and the hole bottom stay where they are in the hole);
+    the block's shift is summed in AT_BLOCK_SHIFT."""
+    out = np.array(s, dtype=float)
+    th0, w0, sa = R.N_STATE, R.N_STATE + n, R.N_STATE + 2 * n
+    b = sa + 2 * n
+    dl, d = el_old.length_m, float(added_m)
+    x = np.concatenate(([0.0], (np.arange(n) + 0.5) * dl, [n * dl]))
+    xn = (np.arange(n) + 0.5) * el_new.length_m - d
+    # torsion
+    k0 = el_old.stiffness_n_m_rad[0]
+    gj = k0 * dl / 2.0
+    td, torque = s[R.S_TD], k0 * (s[R.S_TD] - s[th0])
+    phi = np.concatenate(([td], s[th0:th0 + n], [s[R.S_PHI]]))
+    omega = np.concatenate(([s[R.S_WTD]], s[w0:w0 + n], [s[R.S_W]]))
+    out[th0:th0 + n] = _extended(xn, x, phi, lambda z: td - z * torque / gj)
+    out[w0:w0 + n] = _extended(xn, x, omega, lambda z: np.full(z.shape, s[R.S_WTD]))
+    out[R.S_TD] = td + d * torque / gj
+    # axial
+    ea = ax_old.stiffness_n_m[-1] * dl / 2.0
+    u0, zblk = s[sa], s[b + AX.AS_ZBLK]
+    hook = ax_old.stiffness_n_m[0] * (u0 - zblk)
+    g = ax_old.gravity_n[0] / dl  # the buoyed weight per metre along the hole at the top
+    top = u0 - 0.5 * dl * hook / ea  # the material top
+    u = np.concatenate(([top], s[sa:sa + n], [s[b + AX.AS_ZB]]))
+    v = np.concatenate(([s[sa + n]], s[sa + n:sa + 2 * n], [s[b + AX.AS_VB]]))
+    out[sa:sa + n] = _extended(xn, x, u, lambda z: top - (hook * -z + 0.5 * g * z * z) / ea) - d
+    out[sa + n:sa + 2 * n] = _extended(xn, x, v, lambda z: np.full(z.shape, s[sa + n]))
+    hook_new = hook + ax_new.off_bottom_hook_load_n - ax_old.off_bottom_hook_load_n  # the string's new weight
+    zblk_new = out[sa] - hook_new / ax_new.stiffness_n_m[0]
+    out[b + AX.AS_ZBLK] = zblk_new
+    for k in (AX.AS_ZB, AX.AS_ZSW, AX.AS_DEEP):
+        out[b + k] -= d
+    tail = sa + AX.tail_start(n, (s.shape[0] - sa - AX.state_size(n, 0)) // 2)
+    out[b + AX.N_AX_SCALAR_STATE:tail] -= d  # the rock surface
+    out[tail + AX.AT_ADDED] += d
+    out[tail + AX.AT_BLOCK_SHIFT] += zblk - zblk_new
+    return out
+
+
+def added_pipe_m(axial: np.ndarray) -> float:
+    """The pipe added to ``pipe.length_m`` as the string drilled (MODEL.md 9.8), from an axial block."""
+    return float(axial[axial.shape[0] - AX.N_AX_TAIL + AX.AT_ADDED])
 
 
 #: What the rig's depth and hook measurements read from the axial block (Snapshot.drilling, MODEL.md 9.6), SI:
@@ -198,10 +265,12 @@ def drilling_values(axial: np.ndarray, n: int, bottom0_md_m: float, bottom0_z_m:
                     wob_n: float) -> np.ndarray:
     """DRILLING_NAMES from an axial block ``axial`` (Snapshot.axial) of ``n`` elements. The hole bottom at the
     start (axial coordinate ``bottom0_z_m``) is at measured depth ``bottom0_md_m`` (pipe.length_m: the string's
-    length is the bit depth on bottom); depths move with the axial coordinates from there."""
-    b = 2 * n
+    length is the bit depth on bottom); depths move with the axial coordinates from there, and with the pipe
+    added as the string drilled (lengthened_state)."""
+    b, t = 2 * n, axial.shape[0] - AX.N_AX_TAIL
     zb, deep = axial[b + AX.AS_ZB], hole_bottom_z(axial, n)
-    return np.array([bottom0_md_m + zb - bottom0_z_m, bottom0_md_m + deep - bottom0_z_m, axial[b + AX.AS_ZBLK],
+    md0 = bottom0_md_m + axial[t + AX.AT_ADDED] - bottom0_z_m  # the frame moved by the pipe added (9.8)
+    return np.array([md0 + zb, md0 + deep, axial[b + AX.AS_ZBLK] + axial[t + AX.AT_BLOCK_SHIFT],
                      axial[b + AX.AS_VBLK], axial[b + AX.AS_VB], rop_m_s, 1.0 if wob_n > 0.0 else 0.0])
 
 
@@ -214,5 +283,5 @@ def element_tensions_n(axial: np.ndarray, ax: AxialElements) -> np.ndarray:
     return ax.stiffness_n_m[:n] * (u - above)
 
 
-__all__ = ["AxialElements", "DRILLING_NAMES", "drilling_values", "element_tensions_n", "hole_bottom_z", "axial_elements", "axial_on", "bit_radius_m",
+__all__ = ["AxialElements", "DRILLING_NAMES", "added_pipe_m", "lengthened_state", "drilling_values", "element_tensions_n", "hole_bottom_z", "axial_elements", "axial_on", "bit_radius_m",
            "line_stiffness_n_m", "pack_axial", "rgd_constants", "static_state", "steady_cut"]

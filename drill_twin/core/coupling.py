@@ -61,8 +61,24 @@ def _truncated(survey, md_m: float):
     return Survey.from_arrays(md, inc, azi, name=getattr(survey, "name", ""))
 
 
-def survey_for(cfg: Config):
-    """The survey of ``cfg`` (cached), checked against the bit depth and the BHA inclination; None without one."""
+@lru_cache(maxsize=64)
+def _held(survey, md_m: float):
+    """The survey continued straight from its last station to ``md_m`` (the hole held at its last inclination and
+    azimuth: the hole the bit drills beyond the plan, MODEL.md 9.8)."""
+    from .trajectory import Survey
+
+    md = np.append(survey.md_m, md_m)
+    inc = np.degrees(np.append(survey.inc_rad, survey.inc_rad[-1]))
+    azi = np.degrees(np.append(survey.azi_rad, survey.azi_rad[-1]))
+    return Survey.from_arrays(md, inc, azi, name=getattr(survey, "name", ""))
+
+
+def survey_for(cfg: Config, drilled_m: float = 0.0):
+    """The survey of ``cfg`` (cached), checked against the bit depth and the BHA inclination; None without one.
+
+    ``drilled_m`` [m]: the axial string has drilled this much of ``pipe.length_m`` (the kernel's lengthened
+    string, MODEL.md 9.8): the survey is held straight beyond its last station for up to that much, and the BHA's
+    inclination is checked at the configured depth only."""
     w = cfg.well
     if w.survey == "":
         return None
@@ -70,8 +86,12 @@ def survey_for(cfg: Config):
                           cfg.pipe.length_m if w.survey == AUTO else 0.0)
     td = float(survey.md_m[-1])
     if cfg.pipe.length_m > td + 1e-6:
-        raise ParameterError("pipe.length_m", cfg.pipe.length_m, f"<= the survey's last MD {td:g} m",
-                             f"well.survey = {w.survey!r}")
+        if cfg.pipe.length_m > td + drilled_m + 1e-6:
+            raise ParameterError("pipe.length_m", cfg.pipe.length_m, f"<= the survey's last MD {td:g} m",
+                                 f"well.survey = {w.survey!r}")
+        survey = _held(survey, float(cfg.pipe.length_m))
+    if drilled_m > 0.0:
+        return _truncated(survey, cfg.pipe.length_m)
     inc = math.degrees(float(survey.inclination_at(cfg.pipe.length_m)))
     if abs(inc - w.inclination_deg) > INCLINATION_TOLERANCE_DEG:
         raise ParameterError("well.inclination_deg", w.inclination_deg,
@@ -81,12 +101,12 @@ def survey_for(cfg: Config):
 
 
 @lru_cache(maxsize=4096)
-def _wall_forces(well, pipe, youngs_modulus_pa: float, wob_n: float):
+def _wall_forces(well, pipe, youngs_modulus_pa: float, wob_n: float, drilled_m: float = 0.0):
     """(depth [m] (n,), friction torque [N m] (n,)) of every pipe wall force of the torque-drag, or None."""
     from .params import BhaParams
 
     cfg = Config(well=well, pipe=pipe, bha=BhaParams(youngs_modulus_pa=youngs_modulus_pa))
-    survey = survey_for(cfg)
+    survey = survey_for(cfg, drilled_m)
     if survey is None:
         return None
     from .torque_drag import torque_drag
@@ -110,8 +130,9 @@ def torque_loss_from_well(cfg: Config, wob_n: float) -> float:
 
 
 @lru_cache(maxsize=4096)
-def _element_friction(well, pipe, youngs_modulus_pa: float, wob_n: float, n: int) -> np.ndarray:
-    forces = _wall_forces(well, pipe, youngs_modulus_pa, wob_n)
+def _element_friction(well, pipe, youngs_modulus_pa: float, wob_n: float, n: int,
+                      drilled_m: float = 0.0) -> np.ndarray:
+    forces = _wall_forces(well, pipe, youngs_modulus_pa, wob_n, drilled_m)
     dl = pipe.length_m / n
     if pipe.torque_loss_n_m >= 0.0:  # a fixed T_z: spread as the well's wall forces are, or evenly without a well
         if forces is None or forces[2] <= 0.0:
@@ -131,9 +152,10 @@ def _bin(depth: np.ndarray, torque: np.ndarray, dl: float, n: int) -> np.ndarray
     return np.bincount(idx, weights=torque, minlength=n).astype(float)
 
 
-def element_friction(cfg: Config, wob_n: float) -> np.ndarray:
+def element_friction(cfg: Config, wob_n: float, drilled_m: float = 0.0) -> np.ndarray:
     """Dynamic friction torque T_i [N m] of each of the ``string.elements`` pipe elements at ``wob_n`` [N]
     (read-only, cached): the friction factor of the interval (cased above well.casing_shoe_md_m, open hole below)
     times r_tj times the wall forces of the torque-drag (``pipe.torque_drag_model``) whose
-    points fall in element i (MODEL.md 7.2). Sums to T_z."""
-    return _element_friction(cfg.well, cfg.pipe, cfg.bha.youngs_modulus_pa, float(wob_n), int(cfg.string.elements))
+    points fall in element i (MODEL.md 7.2). Sums to T_z. ``drilled_m``: as survey_for's."""
+    return _element_friction(cfg.well, cfg.pipe, cfg.bha.youngs_modulus_pa, float(wob_n), int(cfg.string.elements),
+                             float(drilled_m))

@@ -185,7 +185,7 @@ def rhs_axial(s, u, p, ds, o, fr, want_fr):
     ds[b + AX.AS_ZBLK] = s[b + AX.AS_VBLK]
     for k in range(AX.AS_VBLK, AX.N_AX_SCALAR_STATE):
         ds[b + k] = 0.0
-    for k in range(2 * ncell):
+    for k in range(2 * ncell + AX.N_AX_TAIL):
         ds[ss + k] = 0.0
     t_top = p[ok] * (s[R.S_TD] - s[th0])
     t_above = t_top

@@ -233,6 +233,9 @@ class HoistParams:
                                   "window / the window (a rig's ROP display averages likewise)")
     autodriller_ki_m_s2_n: float = setting(5e-8, "m/(s^2*N)", 0.0, 1e-2, "autodriller integral gain (the ROP "
                                            "it settles at; zero at ki/kp = 0.05 1/s)")
+    lengthen_every_m: float = setting(1.0, "m", 0.0, 1000.0, "the string lengthens by the hole drilled each time "
+                                      "the hole is this much deeper than the string is long (pipe added at the "
+                                      "top, MODEL.md 9.8; 0 = the string keeps pipe.length_m)")
 
 
 @dataclass(frozen=True)

@@ -54,7 +54,8 @@ class Snapshot:
     ``state`` has 9 + 2N entries: rotor.STATE_NAMES, then the N pipe elements' angles [rad] and speeds [rad/s]
     (distributed string, top first; N = 0 for the lumped model). ``element_friction_n_m`` (N,) is each element's
     friction torque [N m] at this state. ``axial`` is the axial string's block (axial.py: the elements' axial
-    displacements [m] and speeds [m/s], then axial.AX_SCALAR_STATE_NAMES, then the cut rock surface); empty with
+    displacements [m] and speeds [m/s], then axial.AX_SCALAR_STATE_NAMES, then the cut rock surface, then
+    axial.AX_TAIL_NAMES: the pipe added as the string drilled and the block's coordinate shift); empty with
     ``hoist.mode = wob``, as are ``drilling`` (axial_string.DRILLING_NAMES: depths, block, ROP) and
     ``element_tension_n`` (the tension above each element [N]). ``waves`` is the characteristics scheme's block
     (distributed.WS_*: the held waves, the node frictions, the segment torques and the cells; empty with the
@@ -160,6 +161,7 @@ class Simulator:
         self._target = np.array([rpm_to_rad_s(self._cfg.drive.rotary_speed_rpm), self._cfg.bit.wob_n,
                                  self._cfg.drive.torque_n_m, 0.0])
         self._cmd = self._target.copy()
+        self._drilled = 0.0  # the pipe added to pipe.length_m as the axial string drills (MODEL.md 9.8)
         self._build(self._cfg)
         self._monitor = VibrationMonitor(self._cfg.vibration, self._cfg.sim.dt_s)
         self.reset()
@@ -173,21 +175,30 @@ class Simulator:
     def equivalent(self) -> Equivalent:
         return self._eq
 
+    def _lengthened(self, cfg: Config) -> Config:
+        """``cfg`` with the string as long as it is now: pipe.length_m plus the pipe added while drilling."""
+        if self._drilled == 0.0:
+            return cfg
+        return dataclasses.replace(cfg, pipe=dataclasses.replace(cfg.pipe, length_m=cfg.pipe.length_m
+                                                                 + self._drilled))
+
     def _build(self, cfg: Config) -> None:
-        self._eq = equivalent(cfg)
-        self._wob_crit = critical_wob_n(cfg)
-        self._el = D.string_elements(cfg) if cfg.string.model == "distributed" else None
+        """Build the kernel's parameters for ``cfg`` (the user's configuration) at the string's current length."""
+        kc = self._kc = self._lengthened(cfg)
+        self._eq = equivalent(kc)
+        self._wob_crit = critical_wob_n(kc)
+        self._el = D.string_elements(kc) if kc.string.model == "distributed" else None
         if self._target[R.U_WOB] != self._cmd[R.U_WOB]:  # during the off_bottom start: the target's loads too
-            self._checked_loads(cfg, float(self._target[R.U_WOB]))
-        tz, friction = self._checked_loads(cfg, float(self._cmd[R.U_WOB]))
-        p = R.pack(self._eq, cfg, tz)
+            self._checked_loads(kc, float(self._target[R.U_WOB]))
+        tz, friction = self._checked_loads(kc, float(self._cmd[R.U_WOB]))
+        p = R.pack(self._eq, kc, tz)
         self._p = p if self._el is None else D.pack(p, self._el, friction)
-        if self._el is not None and cfg.string.scheme == "characteristics":
-            self._p = D.pack_waves(self._p, cfg)
+        if self._el is not None and kc.string.scheme == "characteristics":
+            self._p = D.pack_waves(self._p, kc)
         self._ax = None
-        if AXS.axial_on(cfg):
-            self._ax = AXS.axial_elements(cfg, self._el.depth_m, self._el.length_m)
-            self._p = AXS.pack_axial(self._p, cfg, self._ax)
+        if AXS.axial_on(kc):
+            self._ax = AXS.axial_elements(kc, self._el.depth_m, self._el.length_m, self._drilled)
+            self._p = AXS.pack_axial(self._p, kc, self._ax)
         c = DC.pack_control(cfg)
         old = getattr(self, "_c", None)
         if old is not None and old[DC.C_KIND] == c[DC.C_KIND]:  # same controller: its state runs on
@@ -204,7 +215,7 @@ class Simulator:
         from .coupling import element_friction, torque_loss_from_well
 
         if self._el is not None:
-            friction = element_friction(cfg, round(wob_n, -2))
+            friction = element_friction(cfg, round(wob_n, -2), self._drilled)
             return float(friction.sum()), friction
         if cfg.pipe.torque_loss_n_m >= 0.0:
             return cfg.pipe.torque_loss_n_m, None
@@ -217,11 +228,12 @@ class Simulator:
         return tz, friction
 
     def pipe_loads(self, wob_n: float) -> tuple[float, np.ndarray | None]:
-        """(T_z [N m], T_i (N,) or None for the lumped model) of this configuration at WOB ``wob_n`` [N]."""
-        return self._loads(self._cfg, wob_n)
+        """(T_z [N m], T_i (N,) or None for the lumped model) of this configuration at WOB ``wob_n`` [N] (the
+        string as long as it is now)."""
+        return self._loads(self._kc, wob_n)
 
     def _apply_wob_loads(self, wob_n: float) -> None:
-        tz, friction = self._checked_loads(self._cfg, wob_n)
+        tz, friction = self._checked_loads(self._kc, wob_n)
         if friction is None:
             self._p[R.P_TZ] = tz
         else:
@@ -234,19 +246,25 @@ class Simulator:
         monitor = self._monitor
         if cfg.vibration != self._cfg.vibration or cfg.sim.dt_s != self._cfg.sim.dt_s:
             monitor = VibrationMonitor(cfg.vibration, cfg.sim.dt_s)  # new thresholds or window: start afresh
-        backup = self._eq, self._p, self._wob_crit, self._el, self._c, self._ax
+        backup = self._backup()
         try:
             self._build(cfg)
         except Exception:
-            self._eq, self._p, self._wob_crit, self._el, self._c, self._ax = backup
+            self._restore(backup)
             raise
-        old_layout = backup[1].shape
+        old_layout = backup[2].shape
         if monitor is self._monitor and cfg != self._cfg:  # a new operating point: the window settles again
             monitor.mark_change(self.t_s)
             self._marked = self._target.copy()
         self._cfg, self._monitor = cfg, monitor
         if self._p.shape != old_layout or (self._waves and self._s.shape[0] != self._wave_state_end):
             self.reset()  # (the characteristics scheme's cells follow the pipe's length)
+
+    def _backup(self) -> tuple:
+        return self._drilled, self._eq, self._p, self._wob_crit, self._el, self._c, self._ax, self._kc
+
+    def _restore(self, backup: tuple) -> None:
+        self._drilled, self._eq, self._p, self._wob_crit, self._el, self._c, self._ax, self._kc = backup
 
     def update(self, **dotted: object) -> None:
         """``sim.update(**{"bit.wob_n": 3e4})``: apply dotted-key changes atomically (validated)."""
@@ -280,7 +298,7 @@ class Simulator:
             new[R.U_BLOCKV] = block_velocity_m_s
         if self._in_procedure():  # the start reaches the target later: check its loads now, so step() never raises
             if new[R.U_WOB] != self._target[R.U_WOB]:
-                self._checked_loads(self._cfg, float(new[R.U_WOB]))
+                self._checked_loads(self._kc, float(new[R.U_WOB]))
             self._apply(self._procedure_commands(new))
         else:
             self._apply(new)
@@ -337,6 +355,9 @@ class Simulator:
         if mode not in ("rest", "steady", "off_bottom"):
             raise ParameterError("sim.initial_state", mode, "'rest', 'steady' or 'off_bottom'")
         self._steps = 0
+        if self._drilled != 0.0:  # the string is as configured again
+            self._drilled = 0.0
+            self._build(self._cfg)
         self._marked = self._target.copy()  # the operating point settling is measured from (set_commands)
         self._procedure = mode == "off_bottom"
         self._apply(self._procedure_commands(self._target) if self._procedure else self._target.copy())
@@ -395,6 +416,7 @@ class Simulator:
             done += k_done
             if self._ax is not None and status == STATUS_OK and self._steps % self._rop_every == 0:
                 self._note_hole_depth()
+                self._lengthen_if_drilled()
             if status != STATUS_OK:
                 self._fault = (f"non-finite state at t = {self.t_s:.6f} s; state held at the last finite value, "
                                "call reset()")
@@ -427,6 +449,31 @@ class Simulator:
         hist.append((self.t_s, self._deep_z()))
         while len(hist) > 2 and hist[1][0] <= t0:
             del hist[0]
+
+    def _lengthen_if_drilled(self) -> None:
+        """At a sampling mark: once the hole is hoist.lengthen_every_m deeper than the string is long, add the
+        pipe drilled at the top (MODEL.md 9.8): the elements, the torque-drag geometry and the axial constants are
+        rebuilt for the longer string and the state is carried over (axial_string.lengthened_state)."""
+        every = self._cfg.hoist.lengthen_every_m
+        d = self._deep_z() - self._bottom0_z
+        if every > 0.0 and d >= every:
+            self._lengthen(d)
+
+    def _lengthen(self, d: float) -> None:
+        """Add ``d`` [m] of pipe at the top of the axial string (the string having moved ``d`` down the hole)."""
+        el, ax, backup = self._el, self._ax, self._backup()
+        self._drilled += d
+        try:
+            self._build(self._cfg)
+        except ParameterError as exc:  # (the longer string would not be stable at sim.dt_s, say): keep drilling
+            self._restore(backup)      # on the string as it is, and say so once
+            if not getattr(self, "_lengthen_warned", False):
+                log.warning("the string does not lengthen any more as the bit drills: %s", exc)
+                self._lengthen_warned = True
+            return
+        self._s = AXS.lengthened_state(self._s, el.n, el, self._el, ax, self._ax, d)
+        self._depth_hist = [(t, z - d) for t, z in self._depth_hist]
+        self._refresh_outputs()
 
     def _rop_m_s(self) -> float:
         """The hole drilled over the last hoist.rop_window_s (linear between the samples around its start) / the
@@ -514,6 +561,17 @@ class Simulator:
             state = np.concatenate((state, tail))
         if state.shape != self._s.shape or not np.isfinite(state).all():
             raise ParameterError("state", state, f"{nt} (or {self._s.shape[0]}) finite values")
+        if self._ax is not None and AXS.added_pipe_m(state[nt:]) != self._drilled:  # another string length
+            added = AXS.added_pipe_m(state[nt:])
+            if added < 0.0:
+                raise ParameterError("state", added, "an added pipe length >= 0 m (axial.AX_TAIL_NAMES)")
+            backup = self._backup()
+            self._drilled = added
+            try:
+                self._build(self._cfg)
+            except Exception:
+                self._restore(backup)
+                raise
         if control is not None:
             control = np.asarray(control, dtype=float)
             if control.shape != (DC.N_CTL - DC.N_CTL_PARAM,) or not np.isfinite(control).all():
