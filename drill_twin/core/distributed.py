@@ -32,7 +32,7 @@ from . import rotor as R
 from ._jit import njit
 from .contact import stribeck
 from .drive_control import pipe_impedance
-from .friction import KARNOPP, hold, sliding
+from .friction import KARNOPP, WEAKENING_GONE, hold, sliding
 from .params import Config
 from .rheology import NEWTONIAN, couette_per_length, fluid_torque, viscosity_of
 
@@ -408,8 +408,6 @@ def wave_node(wf, w_prev, tf, c, p, z):
     return node_solve(wf, w_prev, tf, c, 2.0 * z, p[R.P_TZR], rtj / p[R.P_VWP], edge, newtonian, p)
 
 
-#: g x beyond which the velocity weakening e^(-g x) is taken as 0: e^-40 = 4e-18, below a double's resolution of 1.
-WEAKENING_GONE = 40.0
 
 
 @njit(inline="always")

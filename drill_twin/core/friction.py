@@ -21,6 +21,9 @@ from ._jit import njit
 
 REGULARISED, KARNOPP = 0, 1
 FRICTION_MODELS = {"regularised": REGULARISED, "karnopp": KARNOPP}
+#: x = |v|/v_w (or g x in distributed.node_solve) beyond which the velocity weakening e^-x is taken as 0:
+#: e^-40 = 4.3e-18, below a double's resolution of 1.
+WEAKENING_GONE = 40.0
 
 
 @njit(inline="always")
@@ -28,7 +31,10 @@ def sliding(v: float, mu_s: float, mu_d: float, v_w: float) -> float:
     """Signed sliding friction coefficient at slip speed ``v`` [m/s]: sgn(v) (mu_d + (mu_s - mu_d) e^(-|v|/v_w))."""
     if v == 0.0:
         return 0.0
-    mu = mu_d + (mu_s - mu_d) * math.exp(-abs(v) / v_w)
+    x = abs(v) / v_w
+    # beyond x = 40 the weakening e^-x < 4.3e-18 is below a double's resolution of mu_d (for mu_s < 50 mu_d): the
+    # sum is mu_d exactly, and the exponential (the costliest operation of a sliding element) is skipped
+    mu = mu_d + (mu_s - mu_d) * math.exp(-x) if x < WEAKENING_GONE else mu_d
     return mu if v > 0.0 else -mu
 
 
@@ -42,4 +48,4 @@ def hold(required: float, capacity: float) -> float:
     return required
 
 
-__all__ = ["FRICTION_MODELS", "KARNOPP", "REGULARISED", "hold", "sliding"]
+__all__ = ["FRICTION_MODELS", "KARNOPP", "REGULARISED", "WEAKENING_GONE", "hold", "sliding"]
