@@ -305,7 +305,12 @@ class McapLogWriter:
 
 
 def serialize(msg: Any) -> bytes:
-    """CDR bytes of an rclpy message object (``rclpy.serialization.serialize_message``; imports rclpy)."""
+    """CDR bytes of an rclpy message object: :func:`.cdr.encode` for the twin's per-sample types, else
+    ``rclpy.serialization.serialize_message`` (imports rclpy)."""
+    from . import cdr
+
+    if cdr.encodable(msg):
+        return cdr.encode(msg)
     from rclpy.serialization import serialize_message
 
     return serialize_message(msg)

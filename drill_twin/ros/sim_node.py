@@ -26,6 +26,7 @@ from ..core.drive_control import drive_label
 from ..core.params import Config
 from ..core.validation import validate
 from ..core.settings import replace_dotted
+from ..mcap_io import cdr
 from . import conversions as C
 from .markers import WellViews
 from .params_bridge import (NodeSettings, SetpointMirror, declare_settings, params_file_hint, read_settings,
@@ -161,19 +162,19 @@ class SimNode(Node):
         self._faulted = frame.fault
         stamp = self._stamp(t_s)
         if self._clock_pub is not None:
-            self._clock_pub.publish(C.clock_message(stamp))
+            cdr.publish(self._clock_pub, C.clock_message(stamp))
         self._publish_setpoints(frame, t_s, stamp, slots)
         msgs = C.state_messages(frame.snapshot, frame.metrics, self.engine.config.well.name, stamp, self._msgs,
                                 drive=drive_label(self.engine.config))
-        for topic, msg in msgs.items():
-            self._pubs[topic].publish(msg)
+        for topic, msg in msgs.items():  # serialised here: rclpy's conversion was most of the loop (cdr.py)
+            cdr.publish(self._pubs[topic], msg)
         cfg, snap = self.engine.config, frame.snapshot
         profile = C.string_message(snap, cfg, stamp, self._string_msg)
         if profile is not None:
             self._string_msg = profile
-            self._pubs[C.STRING_TOPIC[0]].publish(profile)
+            cdr.publish(self._pubs[C.STRING_TOPIC[0]], profile)
         for topic, msg in C.axial_messages(snap, cfg, cfg.well.name, stamp, self._axial_msgs).items():
-            self._pubs[topic].publish(msg)
+            cdr.publish(self._pubs[topic], msg)
         if self._checkpoint_pub is not None and self._checkpoint_due(snap.t_s, cfg.sim.dt_s):
             msg = C.checkpoint_message(snap, t_s, self._checkpoint_msg)
             if msg is not None:
@@ -193,7 +194,7 @@ class SimNode(Node):
     def _publish_setpoints(self, frame, t_s: float, stamp, slots: int = 1) -> None:
         self._setpoints_msg = C.setpoints_message(frame.snapshot, t_s, stamp, self._setpoints_msg, frame.timed_out,
                                                   slots)
-        self._setpoints_pub.publish(self._setpoints_msg)
+        cdr.publish(self._setpoints_pub, self._setpoints_msg)
 
     # -- executor threads ----------------------------------------------------------------------------------------------
     def _on_command(self, index: int, msg: Float64) -> None:

@@ -51,14 +51,16 @@ def tap_publisher(node: Node, topic: str, convert: Callable[[Any], Any]) -> list
     publish time (the twin reuses its message objects). The ground truth of what was sent: a probe subscription
     is not, on a loaded machine its executor falls behind and its queue drops samples that another subscriber
     (the dashboard) still receives."""
+    from rclpy.serialization import deserialize_message
+
     pub = node._pubs[topic]
     seen: list = []
     lock = threading.Lock()
     original = pub.publish
 
-    def publish(msg: Any) -> None:
+    def publish(msg: Any) -> None:  # (the twin sends its per-sample messages serialised: mcap_io.cdr)
         with lock:
-            seen.append(convert(msg))
+            seen.append(convert(deserialize_message(msg, pub.msg_type) if isinstance(msg, bytes) else msg))
         original(msg)
 
     pub.publish = publish
