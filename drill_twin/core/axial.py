@@ -125,15 +125,14 @@ def normal_force(tension, dd, dq, qq):
 
 
 @njit(inline="always")
-def resist2(w, va, m_ext, f_ext, j, m, tf, fl, fl_edge, cax, rtj, karnopp, band, tau, rho_s, vwp, vst):
+def resist2(w, va, m_ext, f_ext, j, m, cap_f, fl, fl_edge, cax, rtj, karnopp, band, tau, rho_s, vwp, vst):
     """(resisting torque [N m], resisting axial force [N], friction torque [N m], friction axial force [N]) of a
     pipe element turning at ``w`` [rad/s] and sliding at ``va`` [m/s] under the spring torque ``m_ext`` and axial
-    force ``f_ext`` (module docstring). ``tf``: its dynamic friction torque T_i; ``fl``: the mud's torque at ``w``,
-    ``fl_edge`` its magnitude at the stick band's edge; ``cax``: axial mud drag [N s/m]."""
+    force ``f_ext`` (module docstring). ``cap_f``: its dynamic friction force mu_i N_i [N]; ``fl``: the mud's
+    torque at ``w``, ``fl_edge`` its magnitude at the stick band's edge; ``cax``: axial mud drag [N s/m]."""
     vt = w * rtj
     speed = math.sqrt(vt * vt + va * va)
     fla = cax * va
-    cap_f = tf / rtj  # dynamic friction force [N]
     if karnopp and speed < band:
         req_t = m_ext + j * w / tau  # what holds the rotation
         held_fl = hold(req_t, fl_edge)  # the mud's yield carries what it can (torsional string: the same cap)
@@ -151,8 +150,9 @@ def resist2(w, va, m_ext, f_ext, j, m, tf, fl, fl_edge, cax, rtj, karnopp, band,
         f = cap_f * sliding(speed, rho_s, 1.0, vwp)
     else:  # the regularised ramp of the resultant speed
         f = cap_f * stribeck(speed, rho_s, 1.0, vst)
-    ft = f * rtj * vt / speed
-    fa = f * va / speed
+    q = f / speed  # the force per unit of sliding speed, split along (v_t, v_a)
+    ft = q * vt * rtj
+    fa = q * va
     return fl + ft, fla + fa, ft, fa
 
 

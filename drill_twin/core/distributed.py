@@ -175,6 +175,7 @@ def rhs_axial(s, u, p, ds, o, fr, want_fr):
     odd, odq, oqq, omu = ac + n, ac + 2 * n, ac + 3 * n, ac + 4 * n
     karnopp = int(p[R.P_FMODEL]) == KARNOPP
     band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
+    band_w = band / rtj  # the stick band's edge as a speed of rotation [rad/s]
     zb, vb = s[b + AX.AS_ZB], s[b + AX.AS_VB]
     t_bha_ax = p[ak + n] * (zb - s[sa + n - 1])  # tension of the spring above the BHA
     wc, wf, doc, _ = AX.bit_axial(s, p, sa, ss, pa, n, t_bha_ax, s[R.S_PHI], band, tau, karnopp)
@@ -199,9 +200,9 @@ def rhs_axial(s, u, p, ds, o, fr, want_fr):
         w, va, c = s[w0 + i], s[sa + n + i], p[oc + i]
         m_ext = t_above - t_below
         f_ext = ta_below - ta_above + p[ag + i]
-        fl_edge = abs(element_fluid(band / rtj, c, p)) if karnopp else 0.0
-        tf = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i]) * rtj
-        rt, ra, ft, _ = AX.resist2(w, va, m_ext, f_ext, p[oj + i], p[am + i], tf, element_fluid(w, c, p),
+        fl_edge = abs(element_fluid(band_w, c, p)) if karnopp else 0.0
+        cap_f = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i])
+        rt, ra, ft, _ = AX.resist2(w, va, m_ext, f_ext, p[oj + i], p[am + i], cap_f, element_fluid(w, c, p),
                                    fl_edge, p[ac + i], rtj, karnopp, band, tau, rho_s, vwp, vwp)
         ds[th0 + i] = w
         ds[w0 + i] = (m_ext - rt) / p[oj + i]
