@@ -46,11 +46,12 @@ def _enu(north_east_tvd: np.ndarray) -> np.ndarray:
     return np.stack([p[..., 1], p[..., 0], -p[..., 2]], axis=-1)
 
 
-def _points(cfg: Config, md: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Positions and unit tangents (downhole) in frame ``well`` at measured depths ``md`` [m], shape md.shape + (3,)."""
+def _points(cfg: Config, md: np.ndarray, drilled_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and unit tangents (downhole) in frame ``well`` at measured depths ``md`` [m], shape md.shape + (3,)
+    (``drilled_m``: coupling.survey_for's)."""
     from .coupling import survey_for
 
-    survey = survey_for(cfg)
+    survey = survey_for(cfg, drilled_m)
     if survey is None:
         a = math.radians(cfg.well.inclination_deg)
         t = np.array([0.0, math.sin(a), -math.cos(a)])
@@ -71,19 +72,25 @@ def borehole_axes(tangent: np.ndarray) -> np.ndarray:
     return np.column_stack([np.cross(y, z), y, z])
 
 
-def well_path(cfg: Config, n_elements: int) -> WellPath:
-    """The 3D geometry of ``cfg``'s well and string (``n_elements`` >= 1 pipe elements of equal length)."""
+def well_path(cfg: Config, n_elements: int, drilled_m: float = 0.0) -> WellPath:
+    """The 3D geometry of ``cfg``'s well and string (``n_elements`` >= 1 pipe elements of equal length), with the
+    string ``drilled_m`` [m] longer than ``pipe.length_m`` when the axial string has drilled that much (MODEL.md
+    9.8: the hole beyond the survey held straight)."""
+    import dataclasses
+
     from .coupling import survey_for
 
-    depth = float(cfg.pipe.length_m)
-    survey = survey_for(cfg)
+    depth = float(cfg.pipe.length_m) + float(drilled_m)
+    if drilled_m:
+        cfg = dataclasses.replace(cfg, pipe=dataclasses.replace(cfg.pipe, length_m=depth))
+    survey = survey_for(cfg, drilled_m)
     stations = survey.md_m[survey.md_m < depth] if survey is not None else np.zeros(0)
     md = np.union1d(np.union1d(stations, np.arange(0.0, depth, PATH_STEP_M)), [depth])
-    path, _ = _points(cfg, md)
-    ends, _ = _points(cfg, np.linspace(0.0, depth, int(n_elements) + 1))
-    bit, tangent = _points(cfg, np.array([depth]))
+    path, _ = _points(cfg, md, drilled_m)
+    ends, _ = _points(cfg, np.linspace(0.0, depth, int(n_elements) + 1), drilled_m)
+    bit, tangent = _points(cfg, np.array([depth]), drilled_m)
     shoe_md = float(cfg.well.casing_shoe_md_m)
-    shoe = _points(cfg, np.array([shoe_md]))[0][0] if shoe_md > 0.0 else None
+    shoe = _points(cfg, np.array([shoe_md]), drilled_m)[0][0] if shoe_md > 0.0 else None
     return WellPath(path, md, ends, bit[0], borehole_axes(tangent[0]), shoe, depth, shoe_md)
 
 

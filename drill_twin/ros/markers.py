@@ -22,6 +22,7 @@ from geometry_msgs.msg import Point, TransformStamped
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ..core import axial_string as AXS
 from ..core import rotor as R
 from ..core.well_path import WellPath, quaternion, speed_colour, speed_ratio
 from . import conversions as C
@@ -183,6 +184,7 @@ class WellViews:
         self._well_pub = node.create_publisher(MarkerArray, WELL_MARKERS_TOPIC[0], latched)
         self._string_pub = node.create_publisher(MarkerArray, STRING_MARKERS_TOPIC[0], state_qos)
         self._string: StringMarkers | None = None
+        self._drilled = 0.0  # the pipe added to the configured string as it drilled, as drawn
         self._sent_at = -math.inf  # monotonic time of the last string/markers (the wall-rate limit above 1 x)
         try:
             from tf2_ros import StaticTransformBroadcaster
@@ -194,12 +196,14 @@ class WellViews:
         else:
             self._tf = StaticTransformBroadcaster(node)
 
-    def configure(self, cfg: Any) -> None:
-        """New geometry: republish the latched well markers and the transform; the string markers follow it."""
+    def configure(self, cfg: Any, drilled_m: float = 0.0) -> None:
+        """New geometry: republish the latched well markers and the transform; the string markers follow it.
+        ``drilled_m``: the pipe the axial string has added as it drilled (MODEL.md 9.8)."""
         from ..core.well_path import well_path
 
         n = cfg.string.elements if cfg.string.model == "distributed" else 1
-        geo = well_path(cfg, n)
+        geo = well_path(cfg, n, drilled_m)
+        self._drilled = drilled_m
         stamp = self._node.get_clock().now().to_msg()
         self._well_pub.publish(well_markers(geo, cfg.well.hole_diameter_m, stamp))
         if self._tf is not None:
@@ -212,6 +216,8 @@ class WellViews:
         A view for RViz and Foxglove, not data: at a ``real_time_factor`` above 1 (or 0, as fast as possible) it
         is sent at most ``string.output_rate_hz`` times per wall second (a MarkerArray of 2N coloured points costs
         the loop about 1 ms; at 20 x real time every string sample would be 20 % of the loop's time)."""
+        if len(getattr(snap, "drilling", ())) and AXS.added_pipe_m(snap.axial) != self._drilled:
+            self.configure(cfg, AXS.added_pipe_m(snap.axial))  # the string lengthened: the hole and the bit deeper
         markers = self._string
         if markers is None or not C.string_due(snap.t_s, cfg.sim.output_rate_hz, cfg.string.output_rate_hz):
             return

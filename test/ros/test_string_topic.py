@@ -245,3 +245,29 @@ def test_string_markers_follow_every_sample_in_real_time_and_the_wall_clock_abov
     time.sleep(period)  # a wall period later the next string sample goes out again
     views.publish(samples[10], cfg, stamp, 20.0)
     assert len(sent) == n + 1
+
+
+def test_the_well_and_string_markers_follow_the_string_as_it_lengthens():
+    from drill_twin.core.simulator import Simulator
+    from drill_twin.ros.markers import WELL_MARKERS_TOPIC, WellViews
+
+    cfg = twin_config(**{"string.elements": 20, "string.scheme": "chain", "hoist.mode": "autodriller",
+                         "bit.model": "rgd", "bit.wob_n": 60e3})
+    sim = Simulator(cfg)
+    node = _FakeNode()
+    views = WellViews(node, None)
+    views.configure(cfg)
+    wells = node.sent[WELL_MARKERS_TOPIC[0]]
+    stamp = C.stamp_from_ns(0)
+    views.publish(sim.snapshot(), cfg, stamp, 1.0)
+    assert len(wells) == 1 and views._string.geo.bit_depth_m == cfg.pipe.length_m  # nothing drilled: as configured
+    sim._lengthen(20.0)  # as drilling 20 m would (test_lengthening covers the physics)
+    views.publish(sim.snapshot(), cfg, stamp, 1.0)
+    assert len(wells) == 2  # the latched well markers again, drawn to the new depth
+    label = next(m.text for m in wells[-1].markers if m.ns == "well_path" and m.text)
+    assert label == f"bit {cfg.pipe.length_m + 20.0:g} m MD"
+    geo = views._string.geo  # the string's elements drawn along the longer string, ending at the bit
+    assert geo.path_md_m[-1] == cfg.pipe.length_m + 20.0 and len(geo.element_ends_m) == 21
+    assert math.dist(geo.element_ends_m[-1], geo.bit_m) < 1e-9
+    views.publish(sim.snapshot(), cfg, stamp, 1.0)
+    assert len(wells) == 2  # once per lengthening, not per sample
