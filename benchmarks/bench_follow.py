@@ -16,6 +16,9 @@ import time
 
 import numpy as np
 
+#: The stick-slip case of test/follow/test_validation.py (65 deg, 20 kN, friction 0.26, the hidden mud): it sticks.
+STICK_SLIP_RPM = 30.0
+
 
 def _fmt(sc) -> str:
     return (f"friction {sc.friction_est:.3f} ± {2 * sc.friction_std:.3f} (true {sc.friction_true:.3f}, error "
@@ -30,7 +33,8 @@ def accuracy(drilling_s: float, figure: str | None, only_figure: bool = False) -
     from drill_twin.follow.validation import Case, follow_case, score
 
     start = procedure_end_s(SimParams())
-    cases = (("smooth, 150 rpm", Case(150.0)), ("stick-slip, 40 rpm", Case(40.0)))
+    # 30 rpm: with the rig-like PI top drive (the default) and the hidden mud, 40 rpm rotates smoothly
+    cases = (("smooth, 150 rpm", Case(150.0)), (f"stick-slip, {STICK_SLIP_RPM:g} rpm", Case(STICK_SLIP_RPM)))
     for label, case in cases[1:] if only_figure else cases:
         truth = None
         for rate in (10.0,) if only_figure else (10.0, 1.0):
@@ -39,11 +43,11 @@ def accuracy(drilling_s: float, figure: str | None, only_figure: bool = False) -
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             sc = score(truth, est, start)
             print(f"{label}, {rate:g} Hz: {_fmt(sc)} [{wall:.0f} s wall, {cpu:.0f} s CPU]", flush=True)
-            if figure and case.rpm == 40.0 and rate == 10.0:
+            if figure and case.rpm == STICK_SLIP_RPM and rate == 10.0:
                 from drill_twin.follow.report import plot
 
                 plot(figure, [e for e in est if e.t_s >= start], ["pipe"], truth=truth,
-                     title=f"stick-slip, 40 rpm, 10 Hz rig data: hidden friction {case.friction:g}, hidden mud; "
+                     title=f"stick-slip, {STICK_SLIP_RPM:g} rpm, 10 Hz rig data: hidden friction {case.friction:g}, hidden mud; "
                      f"bit RMS error {100 * sc.bit_rms_fraction:.0f} % of the rotary speed")
                 print(f"wrote {figure}")
 
@@ -69,7 +73,7 @@ def real_time(seconds: float) -> None:
     from drill_twin.follow.synthetic import rig_samples, twin_truth
     from drill_twin.follow.validation import Case
 
-    case = Case(40.0)
+    case = Case(STICK_SLIP_RPM)
     truth = twin_truth(case.truth_config(), seconds)
     samples = rig_samples(truth, 10.0, latency_s=0.2)
     f = RigFollower(case.model_config())

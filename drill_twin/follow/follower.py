@@ -25,6 +25,7 @@ from ..core.params import Config
 from .ensemble import Ensemble, Innovation
 from .settings import FollowSettings, validate_follow
 from .signals import RATE_RANGE_HZ, RigInputs
+from .waves import WaveObserver
 
 INNOVATION_WINDOW = 100  # updates summarised on /diagnostics
 
@@ -61,6 +62,14 @@ class RigFollower:
         self.settings = validate_follow(settings or FollowSettings())
         self.cfg = cfg
         self.inputs = RigInputs(self.settings.reorder_window_s, self.settings.gap_s)
+        self.waves = WaveObserver(cfg, self.settings) if self.settings.bit_speed_method == "waves" else None
+        self.wave_estimates = 0  # estimates from the waves (the rest predicted through dropouts, or the ensemble's)
+        self.warnings: deque[str] = deque(maxlen=20)
+        if self.waves is not None and self.waves.tau_s > self.settings.smoother_lag_s:
+            self.warnings.append(f"the torsional wave takes {self.waves.tau_s:.2f} s to the bit, more than "
+                                 f"follow.smoother_lag_s = {self.settings.smoother_lag_s:g} s: the bit speed is the "
+                                 "ensemble's (raise the lag to use the surface waves)")
+            self.waves = None
         self.ensemble: Ensemble | None = None
         self.slot_s = 1.0 / self.settings.output_rate_hz
         self.monitor = V.VibrationMonitor(cfg.vibration, self.slot_s)
@@ -75,7 +84,6 @@ class RigFollower:
         self._next_resample = math.inf
         self.torque_before_speed = 0  # torque samples released before any speed: nothing to drive the model
         self.last_values: dict[str, float] = {}
-        self.warnings: deque[str] = deque(maxlen=20)
         self.latest: Estimate | None = None
 
     # -- input -------------------------------------------------------------------------------------------------------
@@ -88,6 +96,8 @@ class RigFollower:
         out: list[Estimate] = []
         for name, t, v in self.inputs.release(flush):
             self.last_values[name] = v
+            if self.waves is not None:
+                self.waves.add(name, t, v)
             if name == "rotary_speed":
                 if self.ensemble is None:
                     self.ensemble = Ensemble(self.cfg, self.settings, t, v)
@@ -143,8 +153,20 @@ class RigFollower:
         p_ss = float(np.isin(regimes, (1, 3)).mean())
         lag = ens.history.shape[1] - 1
         t = ens.t_s - lag * self.slot_s
+        measured = True  # whether the bit speed comes from measurements (else a prediction through a dropout)
+        if self.waves is not None:
+            wave = self.waves.bit_speed(t)
+            if wave is not None:  # the band: the sensors' noise through the waves and the members' spread (the
+                w, w_std = wave[0], math.hypot(wave[1], w_std)  # model's error, which the waves do not see)
+                self.wave_estimates += 1
+            else:
+                measured = False
+                guess = self.waves.predict(t)
+                if guess is not None:  # the cycle the waves saw before the dropout, repeated
+                    w, w_std = guess
         speed = self._speeds[0] if len(self._speeds) > lag else self._speed
-        self.monitor.update(t, w, speed, 0.0, 0.0, 0.0, 0.0, w, False)
+        if measured:  # the verdict is the measured bit speed's: a dropout's predictions do not enter it
+            self.monitor.update(t, w, speed, 0.0, 0.0, 0.0, 0.0, w, False)
         est = Estimate(t, speed, w, w_std, mu, band, t_pred, self._torque, self.monitor.metrics(), p_ss)
         self.latest = est
         return est

@@ -52,6 +52,10 @@ class FollowSettings:
     smoother_lag_s: float = setting(2.0, "s", 0.0, 10.0, "the bit speed is estimated this long in the past, with "
                                     "the torque measured since (the surface sees the bit one wave travel, 1.6 s "
                                     "on 5000 m, later; 0 = a filter estimate of now)", live=False)
+    bit_speed_method: str = setting("waves", "", doc="waves = the surface's speed and torque carried down the "
+                                    "string's characteristics to the bit (needs follow.smoother_lag_s >= the wave "
+                                    "travel time; the ensemble where data are missing) | ensemble = the members' "
+                                    "mean (docs/FOLLOW.md 1)", choices=("waves", "ensemble"), live=False)
     output_rate_hz: float = setting(10.0, "Hz", 1.0, 100.0, "rate of the estimates (the ensemble is stepped in "
                                     "slots of this period, whatever the data rate)", live=False)
     reorder_window_s: float = setting(0.5, "s", 0.0, 10.0, "samples are held this long (stamp time) to put "

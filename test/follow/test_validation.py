@@ -47,8 +47,6 @@ def test_smooth_rotation_at_10_hz(smooth):
     assert follower.inputs.report()["surface_torque"]["gaps"] == 1  # the 5-s dropout, seen and counted
 
 
-@pytest.mark.xfail(strict=True, reason="issue 20's 2 % is not met: 4.5 % measured with the defaults "
-                   "(benchmarks/bench_follow.py, docs/FOLLOW.md 6)")
 def test_smooth_bit_speed_within_2_percent(smooth):
     truth, est, _ = smooth
     sc = score(truth, est, START_S)
@@ -63,8 +61,8 @@ def test_stick_slip_at_10_hz(stick_slip):
     assert sc.est_stick_slip
 
 
-@pytest.mark.xfail(strict=True, reason="issue 20's 10 % is not met: 107 % measured with the defaults (the members' "
-                   "cycle runs out of phase; docs/FOLLOW.md 6)")
+@pytest.mark.xfail(strict=True, reason="issue 20's 10 % is not met: 10.8 % measured (the bit speed from the "
+                   "surface waves: the 1-% torque noise alone is ~10 % at 30 rpm; docs/FOLLOW.md 1, 6)")
 def test_stick_slip_bit_speed_within_10_percent(stick_slip):
     truth, est, _ = stick_slip
     sc = score(truth, est, START_S)
@@ -80,8 +78,6 @@ def test_stick_slip_friction_at_1_hz(stick_slip):
     assert sc.friction_covered, sc
 
 
-@pytest.mark.xfail(strict=True, reason="issue 20's 9 of 10 is not met: 7 of 10 measured (6 members, 30 s of "
-                   "drilling; docs/FOLLOW.md 6)")
 def test_stick_slip_verdict_on_a_hidden_mix():
     """Ten cases of random inclination, rpm, WOB and friction; shortened runs (30 s of drilling, 6 members)."""
     cases = hidden_mix(10, seed=7)
@@ -91,3 +87,14 @@ def test_stick_slip_verdict_on_a_hidden_mix():
         sc = score(truth, est, START_S)
         agree.append(sc.truth_stick_slip == sc.est_stick_slip)
     assert sum(agree) >= 9, list(zip(cases, agree))
+
+
+def test_the_waves_need_the_smoother_lag_to_reach_the_bit():
+    """A string whose torsional wave takes longer to the bit than follow.smoother_lag_s: the follower says so and
+    publishes the ensemble's bit speed (and its verdicts), instead of none."""
+    from drill_twin.follow.follower import RigFollower
+
+    case = Case(150.0)
+    f = RigFollower(case.model_config(), FollowSettings(members=4, smoother_lag_s=1.0))
+    assert f.waves is None and "follow.smoother_lag_s = 1 s" in f.warnings[-1]
+    assert RigFollower(case.model_config(), FollowSettings(members=4)).waves is not None  # 1.57 s < 2 s

@@ -1,0 +1,131 @@
+"""The bit speed from the surface's speed and torque through the string's characteristics (docs/FOLLOW.md 1).
+
+On a torsional line of impedance Z = J_p sqrt(G rho) the speed and torque are two waves, w = f + g and
+T = Z (f - g), f travelling down and g up at c = sqrt(G/rho), each keeping its value as it travels (the
+characteristics scheme of the twin, MODEL.md 7.7). At the surface the rig measures w_td and the pipe's torque T_s,
+so f_0 = (w_td + T_s/Z)/2 and g_0 = (w_td - T_s/Z)/2; the wave that reaches the bit at t left the surface at
+t - tau, the one that leaves the bit at t arrives at t + tau (tau = L/c, 1.57 s on 5000 m of steel), and the bit,
+rigid with the string's end, turns at their sum:
+
+    w_bit(t) = f_0(t - tau) + g_0(t + tau)
+
+A friction node along the string that slides takes its (Coulomb) torque out of both waves alike, so in the sum the
+sliding friction cancels: the formula is exact for a string sliding everywhere with constant friction and no mud.
+What it misses: the friction of nodes that stick or slide slowly (its holding torque is not the sliding value), the
+velocity weakening and the mud's damping along the string. Measured on the follower's validation cases without
+sensor noise: 0.3 % of the rotary speed in smooth rotation, 7.2 % in stick-slip (30 rpm). It needs the surface
+data tau after the time it describes, which the follower's fixed-lag smoother (follow.smoother_lag_s >= tau)
+gives it. This is the idea of the industry's surface-torque bit-speed estimators (SoftSpeed II's, and the wave
+reasoning of the soft-torque controllers) written for the model's own line. No ROS here.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from ..core.drive_control import pipe_impedance
+from ..core.params import Config
+from .settings import FollowSettings
+
+#: The measured samples around an instant are bracketed by at most this many of the channel's sample periods;
+#: further apart (a dropout) the observer predicts from its own past estimates (:meth:`WaveObserver.predict`).
+BRACKET_PERIODS = 2.5
+#: The prediction through a dropout uses the estimates of the last HISTORY_S [s]; it needs MIN_HISTORY_S of them,
+#: and a period between PERIOD_RANGE_S whose autocorrelation exceeds MIN_CORRELATION to repeat the cycle.
+HISTORY_S = 30.0
+MIN_HISTORY_S = 10.0
+PERIOD_RANGE_S = (1.0, 12.0)
+MIN_CORRELATION = 0.5
+
+
+class WaveObserver:
+    """Bit speed [rad/s] and its sensor-noise standard deviation from the rig's surface samples."""
+
+    def __init__(self, cfg: Config, settings: FollowSettings) -> None:
+        p = cfg.pipe
+        self.z = pipe_impedance(cfg)
+        self.tau_s = p.length_m / math.sqrt(p.shear_modulus_pa / p.density_kg_m3)
+        self.settings = settings
+        keep = 2.0 * self.tau_s + settings.smoother_lag_s + 5.0  # [s] of samples held
+        self._keep_s = keep
+        self._samples = {"rotary_speed": deque(), "surface_torque": deque()}
+        self._history: deque[tuple[float, float]] = deque()  # (t, the waves' estimate), the last HISTORY_S
+
+    def add(self, name: str, t_s: float, value: float) -> None:
+        """A released sample of ``rotary_speed`` [rad/s] or ``surface_torque`` [N m] (stamp order)."""
+        buf = self._samples.get(name)
+        if buf is None:
+            return
+        buf.append((t_s, value))
+        while buf and buf[0][0] < t_s - self._keep_s:
+            buf.popleft()
+
+    def _at(self, name: str, t_s: float) -> float | None:
+        """The channel linearly interpolated at ``t_s``, or None outside its samples or across a gap."""
+        buf = self._samples[name]
+        if len(buf) < 3 or not buf[0][0] <= t_s <= buf[-1][0]:
+            return None
+        t = np.fromiter((s[0] for s in buf), float, len(buf))
+        i = int(np.searchsorted(t, t_s))
+        if i == 0:
+            return float(buf[0][1])
+        period = float(np.median(np.diff(t[-min(len(t), 50):])))
+        (ta, va), (tb, vb) = buf[i - 1], buf[i]
+        if tb - ta > BRACKET_PERIODS * period:
+            return None
+        return va if tb == ta else va + (vb - va) * (t_s - ta) / (tb - ta)
+
+    def bit_speed(self, t_s: float) -> tuple[float, float] | None:
+        """(w_bit at ``t_s`` [rad/s], the standard deviation the sensor noises give it [rad/s]), or None when the
+        samples at t_s - tau and t_s + tau are not there (not yet, or a dropout)."""
+        before, after = t_s - self.tau_s, t_s + self.tau_s
+        w1, t1 = self._at("rotary_speed", before), self._at("surface_torque", before)
+        w2, t2 = self._at("rotary_speed", after), self._at("surface_torque", after)
+        if None in (w1, t1, w2, t2):
+            return None
+        z, s = self.z, self.settings
+        w = 0.5 * (w1 + t1 / z) + 0.5 * (w2 - t2 / z)
+        sw = s.speed_noise_rpm * math.pi / 30.0
+        st1 = max(s.torque_noise_fraction * abs(t1), s.torque_noise_floor_n_m) / z
+        st2 = max(s.torque_noise_fraction * abs(t2), s.torque_noise_floor_n_m) / z
+        h = self._history
+        h.append((t_s, w))
+        while h and h[0][0] < t_s - HISTORY_S:
+            h.popleft()
+        return w, 0.5 * math.sqrt(2.0 * sw * sw + st1 * st1 + st2 * st2)
+
+    def predict(self, t_s: float) -> tuple[float, float] | None:
+        """Through a dropout: (w_bit at ``t_s``, its standard deviation) from the estimates before it, or None
+        with less than MIN_HISTORY_S of them. A cycle (stick-slip, a torsional oscillation) repeats: the estimate
+        one period (the autocorrelation's highest peak in PERIOD_RANGE_S, if above MIN_CORRELATION) back, as
+        many periods as it takes to reach the estimates; else their mean. The standard deviation is the RMS
+        error of the same prediction over the history itself (its backtest)."""
+        h = self._history
+        if len(h) < 3 or h[-1][0] - h[0][0] < MIN_HISTORY_S or t_s <= h[-1][0]:
+            return None
+        t = np.fromiter((x[0] for x in h), float, len(h))
+        w = np.fromiter((x[1] for x in h), float, len(h))
+        dt = float(np.median(np.diff(t)))
+        grid = np.arange(t[0], t[-1] + 0.5 * dt, dt)
+        y = np.interp(grid, t, w)
+        d = y - y.mean()
+        var = float(d @ d)
+        period = None
+        if var > 0.0:
+            lags = np.arange(max(1, int(PERIOD_RANGE_S[0] / dt)), min(len(y) // 2, int(PERIOD_RANGE_S[1] / dt)) + 1)
+            if lags.size:
+                r = np.array([float(d[:-k] @ d[k:]) / var * len(y) / (len(y) - k) for k in lags])
+                best = int(np.argmax(r))
+                if r[best] > MIN_CORRELATION:
+                    period = lags[best]
+        if period is None:
+            return float(y.mean()), float(y.std())
+        k = int(math.ceil((t_s - grid[-1]) / (period * dt)))  # periods back to reach the history
+        back = t_s - k * period * dt
+        err = y[period:] - y[:-period]  # the same prediction, one period, over the history
+        return float(np.interp(back, grid, y)), float(np.sqrt(np.mean(err * err)) * math.sqrt(k))
+
+
+__all__ = ["BRACKET_PERIODS", "HISTORY_S", "MIN_CORRELATION", "MIN_HISTORY_S", "PERIOD_RANGE_S", "WaveObserver"]
