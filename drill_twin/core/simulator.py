@@ -199,7 +199,7 @@ class Simulator:
         if AXS.axial_on(kc):
             self._ax = AXS.axial_elements(kc, self._el.depth_m, self._el.length_m, self._drilled)
             self._p = AXS.pack_axial(self._p, kc, self._ax)
-        c = DC.pack_control(cfg)
+        c = DC.pack_control(kc)  # (the controller's gains follow the string's length, as a rig's retuning would)
         old = getattr(self, "_c", None)
         if old is not None and old[DC.C_KIND] == c[DC.C_KIND]:  # same controller: its state runs on
             c[DC.N_CTL_PARAM:] = old[DC.N_CTL_PARAM:]
