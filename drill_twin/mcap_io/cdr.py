@@ -1,4 +1,4 @@
-"""A fast CDR encoder for the messages the twin publishes with every state sample (docs/ROS.md, "Publishing").
+"""A fast CDR encoder for the messages the twin publishes with every state sample (docs/ROS.md, Timing).
 
 rclpy's ``Publisher.publish(msg)`` converts the Python message to its C structure and lets the middleware
 serialise it; ``publish(bytes)`` sends an already serialised message (``publish_raw``). With a subscriber in
