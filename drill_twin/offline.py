@@ -70,6 +70,7 @@ class OfflineResult:
         fault: the numerical fault that ended the run early, or "".
         n_samples: samples taken (all of them, kept or not); t_end_s: time of the last one [s].
         bit_speed: running statistics of the bit speed over every sample [rad/s].
+        drilling: with the axial string, the drilling progress over the run (:func:`drilling_summary`).
     """
 
     config: Config
@@ -82,6 +83,7 @@ class OfflineResult:
     t_end_s: float = 0.0
     stride: int = 1
     bit_speed: RunningStats = field(default_factory=RunningStats)
+    drilling: dict = field(default_factory=dict)  # with the axial string: DRILLING_SUMMARY_KEYS (else empty)
 
     def column(self, name: str) -> np.ndarray:
         """One kept column by name (rotor.STATE_NAMES or rotor.OUTPUT_NAMES)."""
@@ -104,9 +106,27 @@ class OfflineResult:
             "window_bit_speed_min_rad_s": v["bit_speed_min_rad_s"],
             "window_bit_speed_max_rad_s": v["bit_speed_max_rad_s"],
             "window_evaluated_s": v["evaluated_s"],
+            **self.drilling,
             **annulus_flow(self.config),
             "fault": self.fault,
         }
+
+
+def drilling_summary(first, last, duration_s: float) -> dict:
+    """The drilling progress between two snapshots of the axial string (empty without it): the bit and hole depth
+    at the end [m MD], the hole drilled over the run [m] and its mean rate [m/s], the ROP of the last
+    hoist.rop_window_s [m/s], the pipe the string added as it drilled [m] (MODEL.md 9.8), and the hook load and
+    WOB at the bit at the end [N]."""
+    from .core import axial_string as AXS
+
+    if not len(getattr(last, "drilling", ())):
+        return {}
+    d0, d1 = dict(zip(AXS.DRILLING_NAMES, first.drilling)), dict(zip(AXS.DRILLING_NAMES, last.drilling))
+    drilled = float(d1["hole_depth_m"] - d0["hole_depth_m"])
+    return {"bit_depth_m": float(d1["bit_depth_m"]), "hole_depth_m": float(d1["hole_depth_m"]), "drilled_m": drilled,
+            "mean_rop_m_s": drilled / duration_s if duration_s > 0.0 else 0.0, "rop_m_s": float(d1["rop_m_s"]),
+            "string_added_m": AXS.added_pipe_m(last.axial), "hook_load_n": float(last.outputs[R.O_HOOK]),
+            "bit_wob_n": float(last.outputs[R.O_WOB])}
 
 
 def annulus_flow(cfg: Config) -> dict:
@@ -161,6 +181,7 @@ def run_offline(cfg: Config, duration_s: float | None = None, sink: Sink | None 
     t, states, outs = np.empty(rows), np.empty((rows, R.N_STATE)), np.empty((rows, R.N_OUT))
     w_index = R.STATE_NAMES.index("w_rad_s")
     stats, done, kept, t_end = RunningStats(), 0, 0, 0.0
+    first = last = sim.snapshot()
     for i in range(n):
         if not sim.step(every).ok:
             break
@@ -171,8 +192,9 @@ def run_offline(cfg: Config, duration_s: float | None = None, sink: Sink | None 
             kept += 1
         if sink is not None:
             sink(snap, sim.vibration())
-        done, t_end = i + 1, snap.t_s
+        done, t_end, last = i + 1, snap.t_s, snap
         if progress is not None and (i % 100 == 99 or i == n - 1):
             progress(100 if i % 100 == 99 else (i % 100) + 1)
     return OfflineResult(cfg, t[:kept], states[:kept], outs[:kept], sim.vibration(), sim.fault, n_samples=done,
-                         t_end_s=t_end, stride=max(stride, 1), bit_speed=stats)
+                         t_end_s=t_end, stride=max(stride, 1), bit_speed=stats,
+                         drilling=drilling_summary(first, last, t_end - first.t_s))

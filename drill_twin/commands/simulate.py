@@ -164,6 +164,11 @@ def _print_summary(result) -> None:
         print(f"bit off bottom {_pct(s['off_bottom_fraction'])} of the drilling time, WOB fluctuation (std/mean) "
               f"{_num(s['wob_fluctuation'])}: bouncing when off bottom for "
               f"{_pct(result.config.vibration.bounce_fraction)} or more")
+    if "hole_depth_m" in s:  # the axial string drills
+        print(f"drilling: bit {s['bit_depth_m']:.2f} m, hole {s['hole_depth_m']:.2f} m MD; {s['drilled_m']:.3f} m "
+              f"drilled, {s['mean_rop_m_s'] * 3600:.1f} m/h on average (last {result.config.hoist.rop_window_s:g} s: "
+              f"{s['rop_m_s'] * 3600:.1f} m/h); string lengthened by {s['string_added_m']:.3f} m; hook load "
+              f"{s['hook_load_n'] / 1e3:.1f} kN, WOB at the bit {s['bit_wob_n'] / 1e3:.1f} kN")
     print(f"bit speed [rad/s]: mean {_num(s['bit_speed_mean_rad_s'])}, range "
           f"{_num(s['bit_speed_min_rad_s'])} .. {_num(s['bit_speed_max_rad_s'])} (whole run); last window mean "
           f"{_num(s['window_bit_speed_mean_rad_s'])}, range {_num(s['window_bit_speed_min_rad_s'])} .. "

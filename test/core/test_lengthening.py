@@ -136,3 +136,18 @@ def test_drilling_lengthens_the_string_without_disturbing_the_drilling():
     # the same drilling as on the string that keeps its length (0.2 m on 5000 m changes nothing measurable)
     for col in (2, 3, 4):
         assert rows[-40:, col].mean() == pytest.approx(ref[-40:, col].mean(), rel=0.01)
+
+
+def test_an_offline_run_reports_what_it_drilled():
+    from drill_twin.offline import run_offline
+
+    cfg = config(**{**DRILL, "string.elements": 20, "sim.initial_state": "off_bottom", "hoist.lengthen_every_m": 0.05,
+                    "sim.output_rate_hz": 10.0})
+    res = run_offline(cfg, 40.0, keep=False)
+    s = res.summary()
+    print({k: s[k] for k in ("bit_depth_m", "hole_depth_m", "drilled_m", "mean_rop_m_s", "rop_m_s", "string_added_m")})
+    assert s["hole_depth_m"] == pytest.approx(cfg.pipe.length_m + s["drilled_m"], abs=1e-9)  # from a 5000-m hole
+    assert s["drilled_m"] > 0.1 and s["mean_rop_m_s"] == pytest.approx(s["drilled_m"] / 40.0)
+    assert s["drilled_m"] - 0.05 <= s["string_added_m"] <= s["drilled_m"]  # lengthened every 0.05 m
+    assert 0.0 <= s["hole_depth_m"] - s["bit_depth_m"] < 0.01 and s["bit_wob_n"] > 0.0  # on bottom, cutting
+    assert "hole_depth_m" not in run_offline(config(**{"string.elements": 20}), 1.0, keep=False).summary()
