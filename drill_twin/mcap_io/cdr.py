@@ -3,8 +3,8 @@
 rclpy's ``Publisher.publish(msg)`` converts the Python message to its C structure and lets the middleware
 serialise it; ``publish(bytes)`` sends an already serialised message (``publish_raw``). With a subscriber in
 another process the first costs 45-60 us for a PointStamped and 85-140 us for the twin's DiagnosticArrays, the
-second about 20 us (measured on the 2-core machine, Fast DDS): at 20x real time the state topics are 14 000
-messages a second, and the conversion was most of the loop. :func:`encode` writes the same bytes a ROS 2 reader
+second 20-40 us (measured on the 2-core machine, Fast DDS, under load): at 20x real time the state topics are
+14 000 messages a second, and the conversion was most of the loop. :func:`encode` writes the same bytes a ROS 2 reader
 decodes to the same message (plain CDR, little endian, the encapsulation header of every ROS 2 middleware), from
 the built message object: the messages are still built by ``conversions`` (one mapping from the twin's state to
 the contract), only their serialisation is done here. Padding bytes are zero (the middleware's own serialiser
