@@ -64,6 +64,7 @@ class RigFollower:
         self.inputs = RigInputs(self.settings.reorder_window_s, self.settings.gap_s)
         self.waves = WaveObserver(cfg, self.settings) if self.settings.bit_speed_method == "waves" else None
         self.wave_estimates = 0  # estimates from the waves (the rest predicted through dropouts, or the ensemble's)
+        self.bit_speed_source = ""  # of the latest estimate: "waves", "predicted" (a dropout) or "ensemble"
         self.warnings: deque[str] = deque(maxlen=20)
         if self.waves is not None and self.waves.tau_s > self.settings.smoother_lag_s:
             self.warnings.append(f"the torsional wave takes {self.waves.tau_s:.2f} s to the bit, more than "
@@ -153,17 +154,19 @@ class RigFollower:
         p_ss = float(np.isin(regimes, (1, 3)).mean())
         lag = ens.history.shape[1] - 1
         t = ens.t_s - lag * self.slot_s
-        measured = True  # whether the bit speed comes from measurements (else a prediction through a dropout)
+        measured, self.bit_speed_source = True, "ensemble"  # (measured: else a prediction through a dropout)
         if self.waves is not None:
             wave = self.waves.bit_speed(t)
             if wave is not None:  # the band: the sensors' noise through the waves and the members' spread (the
                 w, w_std = wave[0], math.hypot(wave[1], w_std)  # model's error, which the waves do not see)
                 self.wave_estimates += 1
+                self.bit_speed_source = "waves"
             else:
                 measured = False
                 guess = self.waves.predict(t)
                 if guess is not None:  # the cycle the waves saw before the dropout, repeated
                     w, w_std = guess
+                    self.bit_speed_source = "predicted"
         speed = self._speeds[0] if len(self._speeds) > lag else self._speed
         if measured:  # the verdict is the measured bit speed's: a dropout's predictions do not enter it
             self.monitor.update(t, w, speed, 0.0, 0.0, 0.0, 0.0, w, False)

@@ -99,7 +99,8 @@ def estimate_messages(est: Any, intervals: Any, hardware_id: str) -> dict[str, A
 
 def diagnostics_statuses(follower: Any, now_s: float, timing: Mapping[str, float], hardware_id: str
                          ) -> list[DiagnosticStatus]:
-    """/diagnostics of the follower: inputs (rates, gaps, late, stale), innovation statistics, timing."""
+    """/diagnostics of the follower: inputs (rates, gaps, late, stale), innovation statistics with where the bit
+    speed comes from (``bit_speed_source``: waves, predicted through a dropout, or the ensemble), timing."""
     problems = follower.input_problems(now_s)
     stale = any("stale" in p for p in problems)
     level = _ERROR if stale else (_WARN if problems else _OK)
@@ -114,7 +115,9 @@ def diagnostics_statuses(follower: Any, now_s: float, timing: Mapping[str, float
     consistent = st.get("window", 0) == 0 or 0.1 <= nis <= 10.0
     innov = C.status_message("rig_follower: innovation", _OK if consistent else _WARN,
                              "ok" if consistent else f"NIS {nis:.2f} outside 0.1-10: the model does not explain "
-                             "the torque", hardware_id, {**st, "resampled": follower.resampled})
+                             "the torque", hardware_id, {**st, "resampled": follower.resampled,
+                                                        "bit_speed_source": follower.bit_speed_source or "n/a",
+                                                        "wave_estimates": follower.wave_estimates})
     loop = C.status_message("rig_follower: timing", _OK, "ok", hardware_id, dict(timing))
     return [inputs, innov, loop]
 
