@@ -83,7 +83,7 @@ class OfflineResult:
     t_end_s: float = 0.0
     stride: int = 1
     bit_speed: RunningStats = field(default_factory=RunningStats)
-    drilling: dict = field(default_factory=dict)  # with the axial string: DRILLING_SUMMARY_KEYS (else empty)
+    drilling: dict = field(default_factory=dict)  # with the axial string: drilling_summary's (else empty)
 
     def column(self, name: str) -> np.ndarray:
         """One kept column by name (rotor.STATE_NAMES or rotor.OUTPUT_NAMES)."""

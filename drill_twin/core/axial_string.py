@@ -234,7 +234,7 @@ def lengthened_state(s: np.ndarray, n: int, el_old, el_new, ax_old: AxialElement
     out[b + AX.AS_ZBLK] = zblk_new
     for k in (AX.AS_ZB, AX.AS_ZSW, AX.AS_DEEP):
         out[b + k] -= d
-    tail = sa + AX.tail_start(n, (s.shape[0] - sa - AX.state_size(n, 0)) // 2)
+    tail = s.shape[0] - AX.N_AX_TAIL  # (the tail ends the state)
     out[b + AX.N_AX_SCALAR_STATE:tail] -= d  # the rock surface
     out[tail + AX.AT_ADDED] += d
     out[tail + AX.AT_BLOCK_SHIFT] += zblk - zblk_new

@@ -10,6 +10,7 @@ INCLINATION_TOLERANCE_DEG, so that the torque-drag and the BHA see the same hole
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import lru_cache
 
@@ -73,6 +74,14 @@ def _held(survey, md_m: float):
     return Survey.from_arrays(md, inc, azi, name=getattr(survey, "name", ""))
 
 
+def lengthened(cfg: Config, drilled_m: float) -> Config:
+    """``cfg`` with the string ``drilled_m`` [m] longer than ``pipe.length_m``: the axial string as it has drilled
+    (MODEL.md 9.8); ``cfg`` itself when nothing was added."""
+    if drilled_m == 0.0:
+        return cfg
+    return dataclasses.replace(cfg, pipe=dataclasses.replace(cfg.pipe, length_m=cfg.pipe.length_m + drilled_m))
+
+
 def survey_for(cfg: Config, drilled_m: float = 0.0):
     """The survey of ``cfg`` (cached), checked against the bit depth and the BHA inclination; None without one.
 
@@ -90,13 +99,12 @@ def survey_for(cfg: Config, drilled_m: float = 0.0):
             raise ParameterError("pipe.length_m", cfg.pipe.length_m, f"<= the survey's last MD {td:g} m",
                                  f"well.survey = {w.survey!r}")
         survey = _held(survey, float(cfg.pipe.length_m))
-    if drilled_m > 0.0:
-        return _truncated(survey, cfg.pipe.length_m)
-    inc = math.degrees(float(survey.inclination_at(cfg.pipe.length_m)))
-    if abs(inc - w.inclination_deg) > INCLINATION_TOLERANCE_DEG:
-        raise ParameterError("well.inclination_deg", w.inclination_deg,
-                             f"{inc:.2f} +/- {INCLINATION_TOLERANCE_DEG:g} deg, the inclination of well.survey = "
-                             f"{w.survey!r} at the bit", "set well.survey=auto to generate a matching well")
+    if drilled_m == 0.0:  # (a string that has drilled is checked at the configured depth, where it started)
+        inc = math.degrees(float(survey.inclination_at(cfg.pipe.length_m)))
+        if abs(inc - w.inclination_deg) > INCLINATION_TOLERANCE_DEG:
+            raise ParameterError("well.inclination_deg", w.inclination_deg,
+                                 f"{inc:.2f} +/- {INCLINATION_TOLERANCE_DEG:g} deg, the inclination of well.survey "
+                                 f"= {w.survey!r} at the bit", "set well.survey=auto to generate a matching well")
     return _truncated(survey, cfg.pipe.length_m)
 
 

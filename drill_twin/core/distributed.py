@@ -409,8 +409,6 @@ def wave_node(wf, w_prev, tf, c, p, z):
     return node_solve(wf, w_prev, tf, c, 2.0 * z, p[R.P_TZR], rtj / p[R.P_VWP], edge, newtonian, p)
 
 
-
-
 @njit(inline="always")
 def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
     """:func:`wave_node` with its per-string constants given (wave_step computes them once per step): ``z2`` = 2 Z,

@@ -22,6 +22,7 @@ from . import axial_string as AXS
 from . import distributed as D
 from . import drive_control as DC
 from . import rotor as R
+from .coupling import lengthened
 from .equivalent import Equivalent, critical_wob_n, equivalent
 from .errors import ParameterError
 from .integrate import STATUS_OK, advance, outputs_at
@@ -175,16 +176,9 @@ class Simulator:
     def equivalent(self) -> Equivalent:
         return self._eq
 
-    def _lengthened(self, cfg: Config) -> Config:
-        """``cfg`` with the string as long as it is now: pipe.length_m plus the pipe added while drilling."""
-        if self._drilled == 0.0:
-            return cfg
-        return dataclasses.replace(cfg, pipe=dataclasses.replace(cfg.pipe, length_m=cfg.pipe.length_m
-                                                                 + self._drilled))
-
     def _build(self, cfg: Config) -> None:
         """Build the kernel's parameters for ``cfg`` (the user's configuration) at the string's current length."""
-        kc = self._kc = self._lengthened(cfg)
+        kc = self._kc = lengthened(cfg, self._drilled)  # the string as long as it is now
         self._eq = equivalent(kc)
         self._wob_crit = critical_wob_n(kc)
         self._el = D.string_elements(kc) if kc.string.model == "distributed" else None

@@ -76,13 +76,10 @@ def well_path(cfg: Config, n_elements: int, drilled_m: float = 0.0) -> WellPath:
     """The 3D geometry of ``cfg``'s well and string (``n_elements`` >= 1 pipe elements of equal length), with the
     string ``drilled_m`` [m] longer than ``pipe.length_m`` when the axial string has drilled that much (MODEL.md
     9.8: the hole beyond the survey held straight)."""
-    import dataclasses
+    from .coupling import lengthened, survey_for
 
-    from .coupling import survey_for
-
-    depth = float(cfg.pipe.length_m) + float(drilled_m)
-    if drilled_m:
-        cfg = dataclasses.replace(cfg, pipe=dataclasses.replace(cfg.pipe, length_m=depth))
+    cfg = lengthened(cfg, float(drilled_m))
+    depth = float(cfg.pipe.length_m)
     survey = survey_for(cfg, drilled_m)
     stations = survey.md_m[survey.md_m < depth] if survey is not None else np.zeros(0)
     md = np.union1d(np.union1d(stations, np.arange(0.0, depth, PATH_STEP_M)), [depth])

@@ -48,8 +48,7 @@ class WaveObserver:
         self.z = pipe_impedance(cfg)
         self.tau_s = p.length_m / math.sqrt(p.shear_modulus_pa / p.density_kg_m3)
         self.settings = settings
-        keep = 2.0 * self.tau_s + settings.smoother_lag_s + 5.0  # [s] of samples held
-        self._keep_s = keep
+        self._keep_s = 2.0 * self.tau_s + settings.smoother_lag_s + 5.0  # [s] of samples held
         self._samples = {"rotary_speed": deque(), "surface_torque": deque()}
         self._history: deque[tuple[float, float]] = deque()  # (t, the waves' estimate), the last HISTORY_S
 
@@ -62,29 +61,36 @@ class WaveObserver:
         while buf and buf[0][0] < t_s - self._keep_s:
             buf.popleft()
 
-    def _at(self, name: str, t_s: float) -> float | None:
-        """The channel linearly interpolated at ``t_s``, or None outside its samples or across a gap."""
+    def _at(self, name: str, times: tuple[float, float]) -> tuple[float, float] | None:
+        """The channel linearly interpolated at both ``times``, or None if either is outside its samples or in a
+        gap (its neighbours more than BRACKET_PERIODS of the channel's recent sample period apart)."""
         buf = self._samples[name]
-        if len(buf) < 3 or not buf[0][0] <= t_s <= buf[-1][0]:
+        if len(buf) < 3:
             return None
         t = np.fromiter((s[0] for s in buf), float, len(buf))
-        i = int(np.searchsorted(t, t_s))
-        if i == 0:
-            return float(buf[0][1])
         period = float(np.median(np.diff(t[-min(len(t), 50):])))
-        (ta, va), (tb, vb) = buf[i - 1], buf[i]
-        if tb - ta > BRACKET_PERIODS * period:
-            return None
-        return va if tb == ta else va + (vb - va) * (t_s - ta) / (tb - ta)
+        out = []
+        for t_s in times:
+            if not t[0] <= t_s <= t[-1]:
+                return None
+            i = int(np.searchsorted(t, t_s))
+            if i == 0:
+                out.append(float(buf[0][1]))
+                continue
+            (ta, va), (tb, vb) = buf[i - 1], buf[i]
+            if tb - ta > BRACKET_PERIODS * period:
+                return None
+            out.append(va if tb == ta else va + (vb - va) * (t_s - ta) / (tb - ta))
+        return out[0], out[1]
 
     def bit_speed(self, t_s: float) -> tuple[float, float] | None:
         """(w_bit at ``t_s`` [rad/s], the standard deviation the sensor noises give it [rad/s]), or None when the
         samples at t_s - tau and t_s + tau are not there (not yet, or a dropout)."""
-        before, after = t_s - self.tau_s, t_s + self.tau_s
-        w1, t1 = self._at("rotary_speed", before), self._at("surface_torque", before)
-        w2, t2 = self._at("rotary_speed", after), self._at("surface_torque", after)
-        if None in (w1, t1, w2, t2):
+        times = (t_s - self.tau_s, t_s + self.tau_s)
+        speeds, torques = self._at("rotary_speed", times), self._at("surface_torque", times)
+        if speeds is None or torques is None:
             return None
+        (w1, w2), (t1, t2) = speeds, torques
         z, s = self.z, self.settings
         w = 0.5 * (w1 + t1 / z) + 0.5 * (w2 - t2 / z)
         sw = s.speed_noise_rpm * math.pi / 30.0
