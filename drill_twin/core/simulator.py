@@ -26,7 +26,7 @@ from .coupling import lengthened
 from .equivalent import Equivalent, critical_wob_n, equivalent
 from .errors import ParameterError
 from .integrate import STATUS_OK, advance, outputs_at
-from .params import Config, DriveParams, SimParams, rpm_to_rad_s
+from .params import Config, DriveParams, PipeParams, SimParams, rpm_to_rad_s
 from .settings import replace_dotted, spec_of
 from .stability import check_step_stability
 from .validation import validate
@@ -557,8 +557,10 @@ class Simulator:
             raise ParameterError("state", state, f"{nt} (or {self._s.shape[0]}) finite values")
         if self._ax is not None and AXS.added_pipe_m(state[nt:]) != self._drilled:  # another string length
             added = AXS.added_pipe_m(state[nt:])
-            if added < 0.0:
-                raise ParameterError("state", added, "an added pipe length >= 0 m (axial.AX_TAIL_NAMES)")
+            most = _LENGTH_SPEC.hi - self._cfg.pipe.length_m  # the longest string pipe.length_m allows
+            if not 0.0 <= added <= most:
+                raise ParameterError("state", added, f"an added pipe length in [0, {most:g}] m (axial.AX_TAIL_NAMES:"
+                                     f" pipe.length_m + it <= {_LENGTH_SPEC.hi:g} m)")
             backup = self._backup()
             self._drilled = added
             try:
@@ -583,6 +585,7 @@ class Simulator:
 
 
 _TORQUE_SPEC = spec_of(next(f for f in dataclasses.fields(DriveParams) if f.name == "torque_n_m"))
+_LENGTH_SPEC = spec_of(next(f for f in dataclasses.fields(PipeParams) if f.name == "length_m"))
 
 
 def _check_cmd(name: str, value: float, lo: float, hi: float, unit: str, hi_open: bool = False) -> None:

@@ -6,7 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from drill_twin.core import axial as AX
 from drill_twin.core import axial_string as AXS
+from drill_twin.core.errors import ParameterError
 from drill_twin.core import rotor as R
 from drill_twin.core.params import Config
 from drill_twin.core.settings import replace_dotted
@@ -95,6 +97,11 @@ def test_a_lengthened_state_resumes_exactly_and_reset_restores_the_configured_st
     twin.set_state(snap.kernel_state, t_s=snap.t_s, control=snap.control)
     assert twin._el.length_m == sim._el.length_m
     assert sim.step(1000).ok and twin.step(1000).ok
+    assert np.array_equal(twin.snapshot().kernel_state, sim.snapshot().kernel_state)
+    absurd = snap.kernel_state.copy()
+    absurd[-AX.N_AX_TAIL + AX.AT_ADDED] = 1e6  # a damaged or forged checkpoint: refused, the state kept
+    with pytest.raises(ParameterError, match=r"added pipe length in \[0, 15050\] m"):
+        twin.set_state(absurd)
     assert np.array_equal(twin.snapshot().kernel_state, sim.snapshot().kernel_state)
     twin.reset()
     assert twin._el.length_m * twin.config.string.elements == pytest.approx(4950.0)
