@@ -228,7 +228,10 @@ def rhs(s, u, p, ds, o):
         R.rhs(s, u, p, ds, o)
         return
     if p[R.P_WAVE] != 0.0:
-        rhs_wave(s, u, p, ds, o)
+        if p[R.P_AX] != 0.0:
+            rhs_wave_axial(s, u, p, ds, o)
+        else:
+            rhs_wave(s, u, p, ds, o)
         return
     if p[R.P_AX] != 0.0:
         rhs_axial(s, u, p, ds, o, ds, False)
@@ -351,6 +354,7 @@ def chain_params(p: np.ndarray) -> np.ndarray:
     n = int(p[R.P_NEL])
     out = p[:param_size(n)].copy()
     out[R.P_WAVE] = 0.0
+    out[R.P_AX] = 0.0  # (the axial block is not in the copy either)
     return out
 
 
@@ -381,6 +385,73 @@ def waves_from_chain(s: np.ndarray, p: np.ndarray) -> np.ndarray:
     blk[WS_TZ] = float(blk[WS_FR:WS_FR + n].sum())
     blk[WS_FR + n:WS_FR + 2 * n + 1] = torque
     return blk
+
+
+def _cells(blk: np.ndarray, p: np.ndarray, cell_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(depth [m] along the pipe, down-going wave, up-going wave) [rad/s] of every cell of a characteristics block
+    ``blk`` with packed parameters ``p`` (cell length ``cell_m`` = c dt), in order of depth per direction: a cell
+    sent r steps ago is r cells below its segment's top (down) or above its bottom (up), and sits in slot
+    (k - r) mod m of its segment's buffer, k the steps taken (WS_K)."""
+    n = int(p[R.P_NEL])
+    pw = int(p[R.P_WAVE])
+    cells = int(p[pw + 1])
+    m = p[pw + 2:pw + 3 + n].astype(np.int64)
+    off = p[pw + 3 + n:pw + 4 + 2 * n].astype(np.int64)
+    top = np.concatenate(([0], np.cumsum(m)[:-1]))
+    k = int(blk[WS_K])
+    d0 = WS_FR + 2 * n + 1
+    xd, fd, xu, gu = [], [], [], []
+    for j in range(n + 1):
+        r = np.arange(m[j])
+        slots = off[j] + (k - r) % m[j]
+        xd.append((top[j] + r) * cell_m)
+        fd.append(blk[d0 + slots])
+        xu.append((top[j] + m[j] - r) * cell_m)
+        gu.append(blk[d0 + cells + slots])
+    xd, fd, xu, gu = (np.concatenate(a) for a in (xd, fd, xu, gu))
+    order = np.argsort(xu, kind="stable")
+    return xd, fd, np.column_stack((xu[order], gu[order]))
+
+
+def lengthened_waves(blk: np.ndarray, p_old: np.ndarray, p_new: np.ndarray, added_m: float, cell_m: float,
+                     w_td: float) -> np.ndarray:
+    """The characteristics block of the string ``added_m`` [m] longer (packed parameters ``p_new``, the same N
+    nodes), the pipe added at the top (MODEL.md 9.9): every cell's waves carried over on the material coordinate
+    (the new cell at depth x takes the old string's waves at x - added, linear between the old cells), and on the
+    added pipe the waves of the top: f, g = (w_td +- T/Z)/2 with the top torque T, so that the top torque, the
+    waves travelling in the string and the held boundary waves carry over; the node frictions and the segment
+    torques follow their material positions. ``w_td``: the top drive's speed [rad/s]; ``cell_m`` = c dt."""
+    n = int(p_old[R.P_NEL])
+    z = p_old[int(p_old[R.P_WAVE])]
+    torque_top = blk[WS_FR + n]
+    xd, fd, up = _cells(blk, p_old, cell_m)
+    f_top, g_top = 0.5 * (w_td + torque_top / z), 0.5 * (w_td - torque_top / z)
+    pw = int(p_new[R.P_WAVE])
+    cells = int(p_new[pw + 1])
+    m = p_new[pw + 2:pw + 3 + n].astype(np.int64)
+    off = p_new[pw + 3 + n:pw + 4 + 2 * n].astype(np.int64)
+    top = np.concatenate(([0], np.cumsum(m)[:-1]))
+    out = np.zeros(wave_state_size(n, cells))
+    d0 = WS_FR + 2 * n + 1
+    d = float(added_m)
+    for j in range(n + 1):
+        r = np.arange(m[j])
+        slots = off[j] + (-r) % m[j]  # the new block starts its step count at 0
+        sd = (top[j] + r) * cell_m - d
+        su = (top[j] + m[j] - r) * cell_m - d
+        out[d0 + slots] = np.where(sd < 0.0, f_top, np.interp(sd, xd, fd))
+        out[d0 + cells + slots] = np.where(su < 0.0, g_top, np.interp(su, up[:, 0], up[:, 1]))
+    for k in (WS_AU0, WS_ADN):
+        out[k] = blk[k]
+    old_nodes = (np.cumsum(p_old[int(p_old[R.P_WAVE]) + 2:int(p_old[R.P_WAVE]) + 2 + n]) * cell_m)
+    new_nodes = np.cumsum(m[:n]) * cell_m - d
+    out[WS_FR:WS_FR + n] = np.interp(new_nodes, old_nodes, blk[WS_FR:WS_FR + n], left=0.0)
+    seg_old = np.concatenate(([0.0], old_nodes))
+    seg_new = np.concatenate(([0.0], new_nodes))
+    out[WS_FR + n:WS_FR + 2 * n + 1] = np.interp(seg_new, seg_old, blk[WS_FR + n:WS_FR + 2 * n + 1])
+    out[WS_FR + n] = torque_top
+    out[WS_TZ] = float(out[WS_FR:WS_FR + n].sum())
+    return out
 
 
 @njit
@@ -451,6 +522,146 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
     return sg * x, sg * tf * (1.0 + (rho_s - 1.0) * e)
 
 
+@njit(inline="always")
+def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p):
+    """:func:`node_solve` for a node of the axial string (MODEL.md 9.9): its friction, of magnitude ``tf`` =
+    r_tj mu N [N m] times the sliding law of the resultant sliding speed |(w r_tj, ``va``)| [m/s], acts against
+    that velocity, so its torque is tf sl(|V|) (w r_tj)/|V|. The node holds at 0 while 2 Z wf stays within
+    ``cap_t`` [N m] (what the axial hold leaves of the static capacity, plus the mud's yield ``edge``; ``cap_t`` < 0:
+    the node slides axially and cannot be held); else it turns at the root of the balance
+    2 Z (wf - w) = fluid(w) + friction(w), by Newton's method inside the bracket (0, |wf|).
+    Returns (speed [rad/s], friction torque [N m])."""
+    load = z2 * wf
+    if cap_t >= 0.0 and abs(load) <= cap_t + edge:
+        return 0.0, hold(load, cap_t)
+    a = abs(wf)
+    sg = 1.0 if wf > 0.0 else -1.0
+    vv = va * va
+    lo, hi = 0.0, a
+    x_lin = (z2 * a - tf) / (z2 + c)  # the root with the dynamic friction, a Newtonian mud and no axial sliding
+    if newtonian and WEAKENING_GONE * vwp <= x_lin * rtj and x_lin < a:
+        if vv == 0.0:  # exactly that root (node_solve's fast path)
+            return sg * x_lin, sg * tf
+        x = x_lin  # the axial sliding turns a little of the friction away from the rotation: Newton from there
+    else:
+        x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
+    tol = 1e-12 * (z2 * a + rho_s * tf)
+    fr = 0.0
+    for _ in range(60):
+        y = x * rtj
+        sp = math.sqrt(y * y + vv)
+        if sp == 0.0:  # not turning, not sliding axially: the friction's direction is the load's
+            dirn, cross, sl, dsl = 1.0, 0.0, rho_s, 0.0
+        else:
+            e = math.exp(-sp / vwp) if sp < WEAKENING_GONE * vwp else 0.0
+            dirn, cross = y / sp, vv / (sp * sp * sp)
+            sl, dsl = 1.0 + (rho_s - 1.0) * e, -(rho_s - 1.0) * e / vwp
+        fr = tf * sl * dirn
+        fl = c * x if newtonian else abs(element_fluid(x, c, p))
+        h = z2 * (a - x) - fl - fr
+        if abs(h) <= tol:
+            break
+        if h > 0.0:
+            lo = x
+        else:
+            hi = x
+        if newtonian:
+            dfl = c
+        else:
+            eps = 1e-9 * (1.0 + x)
+            dfl = (abs(element_fluid(x + eps, c, p)) - fl) / eps
+        dh = -z2 - dfl - tf * rtj * (dsl * dirn * dirn + sl * cross)
+        xn = x - h / dh if dh < 0.0 else 0.5 * (lo + hi)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if xn == x:
+            break
+        x = xn
+    return sg * x, sg * fr
+
+
+@njit(inline="always")
+def axial_start(p):
+    """Index of the axial string's block in the kernel state: after the 9 + 2N torsional entries, and after the
+    characteristics scheme's block when there is one (MODEL.md 9.9)."""
+    n = int(p[R.P_NEL])
+    sa = R.N_STATE + 2 * n
+    if p[R.P_WAVE] != 0.0:
+        sa += WS_FR + 2 * n + 1 + 2 * int(p[int(p[R.P_WAVE]) + 1])
+    return sa
+
+
+@njit(inline="always")
+def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, vwp):
+    """The resisting axial force [N] (the mud's drag + the wall friction) on the element of a node turning at ``w``
+    [rad/s] with friction torque ``fr_t`` [N m] (both of the node's last solve), sliding axially at ``va`` [m/s]
+    under the axial force ``f_ext`` [N] (springs + weight), mass ``m``, dynamic friction force ``cap_f`` = mu N [N],
+    mud drag ``cax`` [N s/m]: the friction against the resultant velocity (w r_tj, va), inside the stick band the
+    force that holds it, the vector (fr_t / r_tj, axial) capped at rho_s mu N as in axial.resist2."""
+    vt = w * rtj
+    speed = math.sqrt(vt * vt + va * va)
+    fla = cax * va
+    if speed < band:
+        fa_req = f_ext - fla + m * va / tau
+        cap = rho_s * cap_f
+        ft = fr_t / rtj
+        mag = math.sqrt(ft * ft + fa_req * fa_req)
+        if mag <= cap:
+            return fa_req + fla
+        return fa_req * (cap / mag) + fla
+    return fla + cap_f * sliding(speed, rho_s, 1.0, vwp) * va / speed
+
+
+@njit
+def rhs_wave_axial(s, u, p, ds, o):
+    """The rows the RK4 step takes under the characteristics scheme with the axial string (MODEL.md 9.9): the top
+    drive's and the BHA's (the BHA with the bit force of the depth of cut), the BHA's and the elements' axial rows
+    (each element's friction against the resultant velocity with its node's speed and friction torque held from
+    the last wave step), the block; the held entries (block velocity, autodriller integral, the cut surface, the
+    lengthening) have zero rate. The torsional nodes are solved by wave_step."""
+    n = int(p[R.P_NEL])
+    z = p[int(p[R.P_WAVE])]
+    sw = R.N_STATE + 2 * n
+    w0 = R.N_STATE + n
+    pa = int(p[R.P_AX])
+    ncell = int(p[pa + AX.AP_NCELL])
+    sa = axial_start(p)
+    b = sa + 2 * n
+    ss = b + AX.N_AX_SCALAR_STATE
+    am = pa + AX.N_AX_SCALAR_PARAM
+    ak, ag, ac = am + n, am + 2 * n + 1, am + 3 * n + 1
+    odd, odq, oqq, omu = ac + n, ac + 2 * n, ac + 3 * n, ac + 4 * n
+    band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
+    zb, vb = s[b + AX.AS_ZB], s[b + AX.AS_VB]
+    t_bha_ax = p[ak + n] * (zb - s[sa + n - 1])
+    wc, wf, doc, _ = AX.bit_axial(s, p, sa, ss, pa, n, t_bha_ax, s[R.S_PHI], band, tau, True)
+    wob = wc + wf
+    R.bha_rhs(s, u, p, z * (2.0 * s[sw + WS_ADN] - s[R.S_W]), 0.0, ds, o, wob, wc)
+    ds[b + AX.AS_ZB] = vb
+    ds[b + AX.AS_VB] = (-t_bha_ax + p[pa + AX.AP_GB] - p[pa + AX.AP_CB] * vb - wob) / p[pa + AX.AP_MB]
+    ds[b + AX.AS_ZBLK] = s[b + AX.AS_VBLK]
+    for k in range(AX.AS_VBLK, AX.N_AX_SCALAR_STATE):
+        ds[b + k] = 0.0
+    for k in range(2 * ncell + AX.N_AX_TAIL):
+        ds[ss + k] = 0.0
+    hook = p[ak] * (s[sa] - s[b + AX.AS_ZBLK])
+    ta_above = hook
+    for i in range(n):
+        ta_below = p[ak + i + 1] * ((s[sa + i + 1] if i < n - 1 else zb) - s[sa + i])
+        va = s[sa + n + i]
+        f_ext = ta_below - ta_above + p[ag + i]
+        cap_f = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i])
+        ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap_f, p[ac + i], rtj, band,
+                               tau, rho_s, vwp)
+        ds[sa + i] = va
+        ds[sa + n + i] = (f_ext - ra) / p[am + i]
+        ta_above = ta_below
+    R.drive_rhs(s, u, p, z * (s[R.S_WTD] - 2.0 * s[sw + WS_AU0]), ds, o)
+    o[R.O_TZ] = s[sw + WS_TZ]
+    o[R.O_HOOK] = hook
+    o[R.O_DOC] = doc
+
+
 @njit
 def wave_arrivals(s, p, ad, au, slot):
     """The waves arriving at the next step at each segment's bottom (``ad``, down-going) and top (``au``, up-going)
@@ -485,9 +696,11 @@ def wave_cells_restore(s, p, ad, au, slot):
 
 @njit
 def wave_step(s, p, dt, ad, au, slot):
-    """After the RK4 step of the top drive and the BHA: send their waves, solve every node (node_solve) and send its
-    waves into the cells ``slot`` that wave_arrivals read, integrate the node angles (trapezoid), keep the frictions
-    and torques, count the step."""
+    """After the RK4 step of the top drive and the BHA (and of the axial string's rows): send their waves, solve
+    every node (node_solve; with the axial string node_solve_axial, the friction's capacity from the element's
+    tension and its direction from the element's axial speed at the step's end) and send its waves into the cells
+    ``slot`` that wave_arrivals read, integrate the node angles (trapezoid), keep the frictions and torques, count
+    the step."""
     n = int(p[R.P_NEL])
     pw = int(p[R.P_WAVE])
     z, cells = p[pw], int(p[pw + 1])
@@ -497,8 +710,15 @@ def wave_step(s, p, dt, ad, au, slot):
     oc, ot = P_EL + 2 * n + 1, P_EL + 3 * n + 1
     th0, w0 = R.N_STATE, R.N_STATE + n
     z2, rho_s, rtj = 2.0 * z, p[R.P_TZR], p[R.P_RTJ]
-    g, band_w = rtj / p[R.P_VWP], p[R.P_DV] / rtj
+    vwp, band, tau = p[R.P_VWP], p[R.P_DV], p[R.P_TAU]
+    g, band_w = rtj / vwp, band / rtj
     newtonian = int(p[R.P_FLUID]) == NEWTONIAN
+    pa = int(p[R.P_AX])
+    sa = axial_start(p)
+    am = pa + AX.N_AX_SCALAR_PARAM
+    ak, ag, ac = am + n, am + 2 * n + 1, am + 3 * n + 1
+    odd, odq, oqq, omu = ac + n, ac + 2 * n, ac + 3 * n, ac + 4 * n
+    ta_above = p[ak] * (s[sa] - s[sa + 2 * n + AX.AS_ZBLK]) if pa != 0 else 0.0  # the hook's tension
     s[d0 + slot[0]] = s[R.S_WTD] - au[0]
     s[u0 + slot[n]] = s[R.S_W] - ad[n]
     s[sw + WS_FR + n] = z * (s[R.S_WTD] - 2.0 * au[0])
@@ -507,7 +727,20 @@ def wave_step(s, p, dt, ad, au, slot):
         w_old = s[w0 + i]
         c = p[oc + i]
         edge = abs(element_fluid(band_w, c, p))
-        w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, rho_s, g, edge, newtonian, p)
+        if pa != 0:  # the axial string: the node's friction against its resultant sliding velocity (MODEL.md 9.9)
+            below = s[sa + i + 1] if i < n - 1 else s[sa + 2 * n + AX.AS_ZB]
+            ta_below = p[ak + i + 1] * (below - s[sa + i])
+            va = s[sa + n + i]
+            cap_f = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i])
+            cap_t = -1.0  # sliding axially: the node cannot be held
+            if abs(va) < band:  # held axially: the torsion may take what the axial hold leaves of rho_s mu N
+                fa_req = ta_below - ta_above + p[ag + i] - p[ac + i] * va + p[am + i] * va / tau
+                cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))
+            w, f = node_solve_axial(ad[i] + au[i + 1], w_old, rtj * cap_f, cap_t, va, c, z2, rho_s, rtj, vwp,
+                                    edge, newtonian, p)
+            ta_above = ta_below
+        else:
+            w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, rho_s, g, edge, newtonian, p)
         s[u0 + slot[i]] = w - ad[i]  # up into the segment above
         s[d0 + slot[i + 1]] = w - au[i + 1]  # down into the one below
         s[th0 + i] += 0.5 * dt * (w_old + w)
@@ -521,7 +754,7 @@ def wave_step(s, p, dt, ad, au, slot):
     s[sw + WS_TZ] = total
 
 
-__all__ = ["P_EL", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
+__all__ = ["P_EL", "axial_start", "lengthened_waves", "node_axial_resist", "node_solve_axial", "rhs_wave_axial", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
            "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves",
            "node_solve", "rhs_wave", "wave_arrivals", "wave_cells_restore", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
            "spring_torques", "state_size", "string_elements"]

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import axial as AX
 from ._jit import njit, prange
-from .distributed import N_WAVE_HEAD, WS_FR, rhs, wave_arrivals, wave_cells_restore, wave_step
+from .distributed import N_WAVE_HEAD, WS_FR, axial_start, rhs, wave_arrivals, wave_cells_restore, wave_step
 from .drive_control import C_TMEAS, drive_inputs
 from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, O_WOB, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
                     S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, P_WAVE, finish_outputs)
@@ -23,10 +23,10 @@ STATUS_NONFINITE = 1
 
 
 @njit
-def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n):
-    """Advance the first ``n`` entries of ``s`` in place by one RK4 step of ``dt`` [s] (all of them, except under
-    the characteristics scheme, whose nodes are solved by distributed.wave_step and whose held entries ``tmp``
-    already carries).
+def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, a0=0, a1=0):
+    """Advance the first ``n`` entries of ``s`` and those in [``a0``, ``a1``) in place by one RK4 step of ``dt``
+    [s] (all of them, except under the characteristics scheme, whose nodes are solved by distributed.wave_step and
+    whose held entries ``tmp`` already carries; with the axial string, [a0, a1) is its block).
 
     ``o`` receives the outputs at the step's start, ``o2`` is scratch for those of the inner stages.
     """
@@ -35,15 +35,23 @@ def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n):
     rhs(s, u, p, k1, o)
     for i in range(n):
         tmp[i] = s[i] + 0.5 * dt * k1[i]
+    for i in range(a0, a1):
+        tmp[i] = s[i] + 0.5 * dt * k1[i]
     rhs(tmp, u, p, k2, o2)
     for i in range(n):
+        tmp[i] = s[i] + 0.5 * dt * k2[i]
+    for i in range(a0, a1):
         tmp[i] = s[i] + 0.5 * dt * k2[i]
     rhs(tmp, u, p, k3, o2)
     for i in range(n):
         tmp[i] = s[i] + dt * k3[i]
+    for i in range(a0, a1):
+        tmp[i] = s[i] + dt * k3[i]
     rhs(tmp, u, p, k4, o2)
     h6 = dt / 6.0
     for i in range(n):
+        s[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    for i in range(a0, a1):
         s[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
@@ -98,14 +106,18 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     delta = p[P_DELTA]
     pa = int(p[P_AX])
     n_el = int(p[P_NEL])
-    sa = N_STATE + 2 * n_el
+    sw = N_STATE + 2 * n_el  # the characteristics scheme's block
+    sa = axial_start(p)  # the axial string's block (after the characteristics scheme's, MODEL.md 9.9)
     ss = sa + 2 * n_el + AX.N_AX_SCALAR_STATE
     waves = p[P_WAVE] != 0.0
     n_rk = N_STATE if waves else n_state
     # What a step can change and the finiteness check reads: everything, except under the characteristics scheme,
     # whose step rewrites only the cells it reads (wave_arrivals' ad, au: restored from them on a fault) and whose
-    # cells are finite when the node speeds that made them are (MODEL.md 7.7)
-    n_head = sa + WS_FR + 2 * n_el + 1 if waves else n_state
+    # cells are finite when the node speeds that made them are (MODEL.md 7.7); with the axial string its block too
+    n_head = sw + WS_FR + 2 * n_el + 1 if waves else n_state
+    a0 = sa if waves and pa != 0 else 0
+    a1 = n_state if waves and pa != 0 else 0
+    n_held = sw + WS_FR + n_el if a1 else sw + N_WAVE_HEAD  # what the stages read and do not integrate
     ad = np.empty(n_el + 1)
     au = np.empty(n_el + 1)
     slot = np.empty(n_el + 1, dtype=np.int64)
@@ -113,24 +125,28 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     for k in range(n_steps):
         for i in range(n_head):
             prev[i] = s[i]
+        for i in range(a0, a1):
+            prev[i] = s[i]
         cprev[:] = c
         drive_inputs(s, u, p, c, dt, ue, True)
         if pa != 0:  # the drawworks' digital control, held over the step like the drive's
             AX.hoist_control(s, u[U_WOB], u[U_BLOCKV], p, sa, pa, n_el, dt)
-        if waves:  # the boundary waves held over the step, where the RK4 stages read them
-            wave_arrivals(s, p, ad, au, slot)
-            for i in range(sa, sa + N_WAVE_HEAD):
+        if waves:  # the boundary waves held over the step, where the RK4 stages read them (with the axial string
+            wave_arrivals(s, p, ad, au, slot)  # also the node speeds and frictions of the last wave step)
+            for i in range(sw if a1 == 0 else N_STATE, n_held):
                 tmp[i] = s[i]
-        rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk)
+        rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk, a0, a1)
         if waves:
             wave_step(s, p, dt, ad, au, slot)
         if pa != 0:  # the blades cut the rock where they passed
             AX.sweep(s, p, sa, ss, pa, n_el, s[S_PHI])
         c[C_TMEAS] = o[O_TSURF]
-        if not head_finite(s, n_head):
+        if not (head_finite(s, n_head) and (a1 == 0 or head_finite(s[a0:], a1 - a0))):
             if waves:
                 wave_cells_restore(s, p, ad, au, slot)
             for i in range(n_head):
+                s[i] = prev[i]
+            for i in range(a0, a1):
                 s[i] = prev[i]
             c[:] = cprev
             outputs_at(s, u, p, c, dt, o)

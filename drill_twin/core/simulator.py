@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import axial as AX
 from . import axial_string as AXS
 from . import distributed as D
 from . import drive_control as DC
@@ -83,9 +84,9 @@ class Snapshot:
 
     @property
     def kernel_state(self) -> np.ndarray:
-        """The whole kernel state: ``state``, then the characteristics scheme's or the axial string's block (what
+        """The whole kernel state: ``state``, then the characteristics scheme's and the axial string's blocks (what
         Simulator.set_state takes back; the checkpoint of a live log, ROS.md)."""
-        return np.concatenate((self.state, self.waves if len(self.waves) else self.axial))
+        return np.concatenate((self.state, self.waves, self.axial))
 
     @property
     def n_elements(self) -> int:
@@ -428,7 +429,7 @@ class Simulator:
     # -- drilling progress (axial string) --------------------------------------------------------------------------
     def _deep_z(self) -> float:
         """The hole bottom's axial coordinate: the deepest cut, or the bit if it is deeper (axial_string)."""
-        return AXS.hole_bottom_z(self._s[self._n_torsional:], self._ax.mass_kg.shape[0])
+        return AXS.hole_bottom_z(self._s[self._axial_start:], self._ax.mass_kg.shape[0])
 
     def _start_drilling_record(self) -> None:
         """At a (re)start: the hole bottom's axial coordinate that is at MD pipe.length_m, and the ROP history."""
@@ -465,7 +466,13 @@ class Simulator:
                 log.warning("the string does not lengthen any more as the bit drills: %s", exc)
                 self._lengthen_warned = True
             return
-        self._s = AXS.lengthened_state(self._s, el.n, el, self._el, ax, self._ax, d)
+        nt, na = D.state_size(el.n), int(D.axial_start(backup[2]))
+        s = AXS.lengthened_state(np.concatenate((self._s[:nt], self._s[na:])), el.n, el, self._el, ax, self._ax, d)
+        if self._waves:  # the lines' waves carried over onto the longer string's cells (MODEL.md 9.9)
+            cell = math.sqrt(self._kc.pipe.shear_modulus_pa / self._kc.pipe.density_kg_m3) * self._kc.sim.dt_s
+            blk = D.lengthened_waves(self._s[nt:na], backup[2], self._p, d, cell, float(self._s[R.S_WTD]))
+            s = np.concatenate((s[:nt], blk, s[nt:]))
+        self._s = s
         self._depth_hist = [(t, z - d) for t, z in self._depth_hist]
         self._refresh_outputs()
 
@@ -511,14 +518,14 @@ class Simulator:
         friction = np.zeros(int(self._p[R.P_NEL]))
         if friction.shape[0]:
             D.element_friction(self._s, self._p, friction)
-        nt = self._n_torsional
+        nt, na = self._n_torsional, self._axial_start
         axial, drilling, tension = np.zeros(0), np.zeros(0), np.zeros(0)
         if self._ax is not None:
-            axial = self._s[nt:].copy()
+            axial = self._s[na:].copy()
             drilling = AXS.drilling_values(axial, self._ax.mass_kg.shape[0], self._cfg.pipe.length_m,
                                            self._bottom0_z, self._rop_m_s(), float(self._o[R.O_WOB]))
             tension = AXS.element_tensions_n(axial, self._ax)
-        waves = self._s[nt:].copy() if self._waves else np.zeros(0)
+        waves = self._s[nt:na].copy() if self._waves else np.zeros(0)
         return Snapshot(self.t_s, self._s[:nt].copy(), self._o.copy(), self._cmd.copy(), float(self._p[R.P_TZ]),
                         self._fault, self._target.copy(), friction, self._c[DC.N_CTL_PARAM:].copy(),
                         axial, drilling, tension, waves)
@@ -530,9 +537,16 @@ class Simulator:
 
     @property
     def _wave_state_end(self) -> int:
-        """Length of the kernel state under the characteristics scheme (its cells follow the pipe's length)."""
+        """Length of the kernel state under the characteristics scheme (its cells follow the pipe's length; the
+        axial string's block follows them)."""
         n = int(self._p[R.P_NEL])
-        return self._n_torsional + D.wave_state_size(n, int(self._p[int(self._p[R.P_WAVE]) + 1]))
+        end = self._n_torsional + D.wave_state_size(n, int(self._p[int(self._p[R.P_WAVE]) + 1]))
+        return end + (AX.state_size(n, self._kc.bit.surface_cells) if self._ax is not None else 0)
+
+    @property
+    def _axial_start(self) -> int:
+        """Index of the axial string's block in the kernel state (distributed.axial_start)."""
+        return int(D.axial_start(self._p))
 
     @property
     def _n_torsional(self) -> int:
@@ -544,30 +558,12 @@ class Simulator:
         with ``t_s`` [s], the time since the start (the clock of the off_bottom start; rounded to whole steps),
         with ``control`` the drive control's state (drive_control.STATE_NAMES, as Snapshot.control), with
         ``axial`` the axial block (as Snapshot.axial; kept when not given); for tests and re-simulation."""
-        state = np.asarray(state, dtype=float)
-        nt = self._n_torsional
-        if state.shape == (nt,) and self._waves and np.isfinite(state).all():
-            state = np.concatenate((state, D.waves_from_chain(state, self._p)))  # the lines from the elements
-        elif state.shape == (nt,) and self._s.shape[0] > nt:
-            tail = self._s[nt:] if axial is None else np.asarray(axial, dtype=float)
-            if tail.shape != (self._s.shape[0] - nt,):
-                raise ParameterError("axial", axial, f"{self._s.shape[0] - nt} finite values")
-            state = np.concatenate((state, tail))
-        if state.shape != self._s.shape or not np.isfinite(state).all():
-            raise ParameterError("state", state, f"{nt} (or {self._s.shape[0]}) finite values")
-        if self._ax is not None and AXS.added_pipe_m(state[nt:]) != self._drilled:  # another string length
-            added = AXS.added_pipe_m(state[nt:])
-            most = _LENGTH_SPEC.hi - self._cfg.pipe.length_m  # the longest string pipe.length_m allows
-            if not 0.0 <= added <= most:
-                raise ParameterError("state", added, f"an added pipe length in [0, {most:g}] m (axial.AX_TAIL_NAMES:"
-                                     f" pipe.length_m + it <= {_LENGTH_SPEC.hi:g} m)")
-            backup = self._backup()
-            self._drilled = added
-            try:
-                self._build(self._cfg)
-            except Exception:
-                self._restore(backup)
-                raise
+        backup = self._backup()
+        try:
+            state = self._whole_state(np.asarray(state, dtype=float), axial)
+        except Exception:
+            self._restore(backup)  # (a string length the state asked for is not kept)
+            raise
         if control is not None:
             control = np.asarray(control, dtype=float)
             if control.shape != (DC.N_CTL - DC.N_CTL_PARAM,) or not np.isfinite(control).all():
@@ -582,6 +578,41 @@ class Simulator:
         self._refresh_outputs()
         if self._ax is not None:  # the depth reference stays (depths run on); the ROP window starts afresh
             self._depth_hist = [(self.t_s, self._deep_z())]
+
+
+    def _whole_state(self, state: np.ndarray, axial: np.ndarray | None) -> np.ndarray:
+        """set_state's whole kernel state from ``state`` (9 + 2N, or whole) and ``axial``: the string rebuilt first
+        for the length a given axial block says it has (axial.AX_TAIL_NAMES; the characteristics scheme's cells
+        follow it), the lines made from the elements when only the 9 + 2N entries are given, the current axial
+        block when none is; checked finite and of the layout's size."""
+        nt = self._n_torsional
+        src = (None if axial is None else np.asarray(axial, dtype=float)) if state.shape == (nt,) else state
+        if self._ax is not None and src is not None and src.ndim == 1 and src.shape[0] >= AX.N_AX_TAIL:
+            added = AXS.added_pipe_m(src)
+            if added != self._drilled:  # another string length
+                most = _LENGTH_SPEC.hi - self._cfg.pipe.length_m  # the longest string pipe.length_m allows
+                if not 0.0 <= added <= most:
+                    raise ParameterError("state", added, f"an added pipe length in [0, {most:g}] m "
+                                         f"(axial.AX_TAIL_NAMES: pipe.length_m + it <= {_LENGTH_SPEC.hi:g} m)")
+                self._drilled = added
+                self._build(self._cfg)
+                nt = self._n_torsional
+        size = self._wave_state_end if self._waves else (
+            nt + (AX.state_size(int(self._p[R.P_NEL]), self._kc.bit.surface_cells) if self._ax is not None else 0))
+        if state.shape == (nt,) and size > nt:
+            parts = [state]
+            if self._waves and np.isfinite(state).all():
+                parts.append(D.waves_from_chain(state, self._p))  # the lines from the elements
+            if self._ax is not None:
+                na = self._axial_start
+                tail = self._s[na:] if axial is None else np.asarray(axial, dtype=float)
+                if tail.shape != (size - na,):
+                    raise ParameterError("axial", axial, f"{size - na} finite values")
+                parts.append(tail)
+            state = np.concatenate(parts)
+        if state.shape != (size,) or not np.isfinite(state).all():
+            raise ParameterError("state", state, f"{nt} (or {size}) finite values")
+        return state
 
 
 _TORQUE_SPEC = spec_of(next(f for f in dataclasses.fields(DriveParams) if f.name == "torque_n_m"))

@@ -69,8 +69,6 @@ def validate(cfg: Config) -> Config:
         why = "the characteristics scheme carries the torsional waves between true-stick friction nodes (MODEL.md 7.7)"
         _require(c.friction_model == "karnopp", "contact.friction_model", c.friction_model,
                  "'karnopp' with string.scheme = characteristics", why)
-        _require(h.mode == "wob", "hoist.mode", h.mode, "'wob' with string.scheme = characteristics",
-                 "the axial string runs on string.scheme = chain so far (MODEL.md 9)")
         half = 0.5 * p.length_m / cfg.string.elements
         wave = math.sqrt(p.shear_modulus_pa / p.density_kg_m3) * cfg.sim.dt_s
         _require(half >= wave, "string.elements", cfg.string.elements,

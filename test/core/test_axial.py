@@ -26,8 +26,11 @@ BAR = {**AXIAL, "well.survey": "", "well.inclination_deg": 0.0, "pipe.torque_los
        "drive.rotary_speed_rpm": 0.0, "sim.initial_state": "off_bottom", "bha.eccentricity_m": 0.0}
 
 
+SCHEMES = ("chain", "characteristics")  # the torsion's scheme: the axial rows are the same chain on both (MODEL.md 9.9)
+
+
 def config(**dotted) -> Config:
-    return replace_dotted(Config(), {"string.scheme": "chain", **dotted})  # (the axial string runs on the chain)
+    return replace_dotted(Config(), {"string.scheme": "chain", **dotted})
 
 
 def axial_block(sim: Simulator) -> tuple[np.ndarray, int]:
@@ -46,9 +49,10 @@ def bar_constants(cfg: Config) -> tuple[float, float, float]:
     return ea, math.sqrt(b.youngs_modulus_pa / rho_eff), m_b
 
 
-def test_the_axial_wave_reaches_the_bit_after_l_over_c():
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_the_axial_wave_reaches_the_bit_after_l_over_c(scheme):
     # a stiff line (the top half element's spring then sets the hook): the block is a velocity source
-    cfg = config(**BAR, **{"hoist.max_block_accel_m_s2": 20.0, "hoist.lines": 24, "hoist.line_length_m": 1.0,
+    cfg = config(**BAR, **{"string.scheme": scheme, "hoist.max_block_accel_m_s2": 20.0, "hoist.lines": 24, "hoist.line_length_m": 1.0,
                            "hoist.line_diameter_m": 0.1})
     sim = Simulator(cfg)
     ea, c, _ = bar_constants(cfg)
@@ -73,7 +77,7 @@ def test_the_axial_wave_reaches_the_bit_after_l_over_c():
 def _axial_jacobian(sim: Simulator) -> np.ndarray:
     s0, u, p, _ = sim.kernel_arrays()
     n = int(p[R.P_NEL])
-    sa = D.state_size(n)
+    sa = int(D.axial_start(p))
     idx = list(range(sa, sa + 2 * n)) + [sa + 2 * n + AX.AS_ZB, sa + 2 * n + AX.AS_VB]
     jac = np.zeros((len(idx), len(idx)))
     for col, j in enumerate(idx):
@@ -88,8 +92,9 @@ def _axial_jacobian(sim: Simulator) -> np.ndarray:
     return jac
 
 
-def test_first_three_axial_frequencies_match_the_continuous_bar():
-    cfg = config(**BAR)
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_first_three_axial_frequencies_match_the_continuous_bar(scheme):
+    cfg = config(**BAR, **{"string.scheme": scheme})
     sim = Simulator(cfg)
     lam = np.linalg.eigvals(_axial_jacobian(sim))
     discrete = np.sort(lam.imag[lam.imag > 1e-6])[:3]
@@ -141,26 +146,30 @@ def trip_reference():
     return {d: tripping_hook_load(survey, direction=d, **kw) for d in ("pick_up", "slack_off", "rotating")}
 
 
-def test_hook_load_rotating_off_bottom_is_the_weight_along_the_hole(trip_reference):
-    cfg = config(**{**TRIP, "drive.rotary_speed_rpm": 120.0})
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_hook_load_rotating_off_bottom_is_the_weight_along_the_hole(trip_reference, scheme):
+    cfg = config(**{**TRIP, "drive.rotary_speed_rpm": 120.0, "string.scheme": scheme})
     got = _hook_load(cfg, 0.0, 14.0, 4.0)  # spun up (10 s) and turning off bottom
     print(f"rotating: twin {got:.0f} N, torque-drag {trip_reference['rotating']:.0f} N")
     assert got == pytest.approx(trip_reference["rotating"], rel=0.01)
 
 
+@pytest.mark.parametrize("scheme", SCHEMES)
 @pytest.mark.parametrize("direction, speed", [("pick_up", -0.3), ("slack_off", 0.3)])
-def test_tripping_hook_loads_match_the_soft_string(trip_reference, direction, speed):
+def test_tripping_hook_loads_match_the_soft_string(trip_reference, direction, speed, scheme):
     # the block must first stretch (or relax) 5000 m of pipe by the drag, ~1.5 m, before the bit moves
-    got = _hook_load(config(**TRIP), speed, 12.0, 8.0)
+    got = _hook_load(config(**{**TRIP, "string.scheme": scheme}), speed, 12.0, 8.0)
     ref, rot = trip_reference[direction], trip_reference["rotating"]
     print(f"{direction}: twin {got:.0f} N, soft string {ref:.0f} N (rotating {rot:.0f} N)")
     assert abs(ref - rot) > 0.05 * rot  # the case has drag worth measuring
     assert got == pytest.approx(ref, rel=0.01)
 
 
-def test_rotation_takes_the_drag_off_the_slack_off_hook_load(trip_reference):
-    still = _hook_load(config(**TRIP), 0.1, 16.0, 8.0)
-    turning = _hook_load(config(**{**TRIP, "drive.rotary_speed_rpm": 120.0, "sim.spinup_s": 1.0}), 0.1, 16.0, 8.0)
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_rotation_takes_the_drag_off_the_slack_off_hook_load(trip_reference, scheme):
+    still = _hook_load(config(**{**TRIP, "string.scheme": scheme}), 0.1, 16.0, 8.0)
+    turning = _hook_load(config(**{**TRIP, "drive.rotary_speed_rpm": 120.0, "sim.spinup_s": 1.0,
+                                   "string.scheme": scheme}), 0.1, 16.0, 8.0)
     rot = trip_reference["rotating"]
     print(f"slack-off: still {still:.0f} N, rotating {turning:.0f} N, rotating weight {rot:.0f} N")
     assert abs(turning - rot) < 0.15 * abs(still - rot)  # v_a/|v| = 0.1/(12.6 r_tj) ~ 0.1 of the drag remains
@@ -184,8 +193,9 @@ def test_seed_bit_cannot_drill_with_the_axial_string():
         Simulator(config(**{**AXIAL, "string.model": "lumped", "contact.friction_model": "regularised"}))
 
 
-def test_lift_off_with_the_wob_setpoint_at_zero():
-    cfg = config(**{"hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 60e3,
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_lift_off_with_the_wob_setpoint_at_zero(scheme):
+    cfg = config(**{"string.scheme": scheme, "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 60e3,
                     "sim.initial_state": "steady", "drive.rotary_speed_rpm": 120.0})
     sim = Simulator(cfg)
     assert sim.step(3000).ok
@@ -201,12 +211,14 @@ def test_lift_off_with_the_wob_setpoint_at_zero():
     assert snap["rop_m_s"] == 0.0  # the last 10 s drilled nothing
 
 
-def test_rgd_steady_drilling_matches_the_closed_form():
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_rgd_steady_drilling_matches_the_closed_form(scheme):
     """Autodriller at 60 kN, 120 rpm (ideal speed drive) into a 20-MPa rock: the axial motion settles (the
     regenerative instability of the default 100-MPa rock is absent this soft; measured ROP +-3 m/h around 50) and
     the depth of cut, ROP and torque on bit are the RGD closed form's at the mean WOB and bit speed."""
-    cfg = config(**{"hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 60e3, "sim.initial_state": "steady",
-                    "drive.rotary_speed_rpm": 120.0, "drive.mode": "speed", "bit.rock_strength_pa": 20e6,
+    cfg = config(**{"string.scheme": scheme, "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 60e3,
+                    "sim.initial_state": "steady", "drive.rotary_speed_rpm": 120.0, "drive.mode": "speed",
+                    "bit.rock_strength_pa": 20e6,
                     "hoist.rop_window_s": 3.0})
     sim = Simulator(cfg)
     assert sim.step(20000).ok
@@ -353,7 +365,8 @@ def test_energy_balance_of_the_axial_string_while_drilling():
     assert abs(balance) <= 1e-4 * work, (balance, work)
 
 
-def test_bit_bouncing_is_the_bit_lifting_off_the_rock():
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_bit_bouncing_is_the_bit_lifting_off_the_rock(scheme):
     """Issue 18 item 5 (MODEL.md 5.2): with the axial string the classifier's bouncing is the bit off bottom while
     drilling. The autodriller at 100 rpm into a 200-MPa rock, N = 100: at 60 kN the bit stays on bottom (no
     bouncing); at 150 kN the RGD bit's axial-torsional instability lifts it off for about half the drilling time
@@ -363,7 +376,7 @@ def test_bit_bouncing_is_the_bit_lifting_off_the_rock():
     the bit bounced at 100 kN where the finer strings do not)."""
     verdicts = {}
     for wob in (60e3, 150e3):
-        cfg = config(**{"string.elements": 100, "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": wob,
+        cfg = config(**{"string.scheme": scheme, "string.elements": 100, "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": wob,
                         "sim.initial_state": "steady", "drive.rotary_speed_rpm": 100.0, "bit.rock_strength_pa": 200e6})
         sim = Simulator(cfg)
         assert sim.step(30000).ok

@@ -136,6 +136,24 @@ def test_the_batch_engine_runs_the_same_kernel():
         np.testing.assert_array_equal(res.states[i, :ref.shape[0]], ref)
 
 
+def test_the_batch_engine_runs_the_axial_string_on_the_lines_as_the_simulator():
+    """The axial string on the characteristics scheme (MODEL.md 9.9) in the batch engine: each row, drilling with
+    the autodriller at its own WOB, ends where its Simulator does, bit for bit (the axial block after the cells)."""
+    cfgs = [load_config(overrides={**WAVES, "well.survey": "build_hold_65", "drive.rotary_speed_rpm": 120.0,
+                                   "sim.initial_state": "steady", "hoist.mode": "autodriller", "bit.model": "rgd",
+                                   "bit.wob_n": wob}) for wob in (40e3, 80e3)]
+    res = run_batch(cfgs, 2.0, steps_per_call=700)
+    assert (res.status == 0).all()
+    ends = []
+    for i, cfg in enumerate(cfgs):
+        sim = Simulator(cfg)
+        sim.step(2000)
+        ref = sim.kernel_arrays()[0]
+        np.testing.assert_array_equal(res.states[i, :ref.shape[0]], ref)
+        ends.append(sim.snapshot().outputs[R.O_HOOK])
+    assert ends[0] > ends[1] + 20e3  # the autodriller set each row's own WOB off the hook
+
+
 def test_the_batch_engine_pads_a_shorter_string_and_runs_it_as_the_simulator():
     """Scenarios of different pipe lengths in one batch (a Fig. 10(a) map): the shorter string's cells are fewer,
     its row is zero-padded, and each row ends where its own Simulator does, bit for bit."""

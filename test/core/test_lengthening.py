@@ -39,12 +39,13 @@ def _mean(sim: Simulator, seconds: float) -> dict:
         sim.snapshot().axial, sim._ax)}
 
 
-@pytest.fixture(scope="module")
-def lowered_and_lengthened():
+@pytest.fixture(scope="module", params=("chain", "characteristics"))
+def lowered_and_lengthened(request):
     """A 4950-m string lowered 50 m (its bit 51 m above the bottom at the start), then lengthened by 50 m,
     beside one built 5000 m long with its bit where the first one's is (51 m above a hole bottom at 5000 m): the
     same string in the same place (the geometry is the survey's at the unstretched string's coordinates, 9.6)."""
-    short = Simulator(config(**HANG, **{"pipe.length_m": 4950.0}))
+    hang = {**HANG, "string.scheme": request.param}
+    short = Simulator(config(**hang, **{"pipe.length_m": 4950.0}))
     assert short.step(2000).ok  # spun up
     short.set_commands(block_velocity_m_s=1.0)
     assert short.step(50_000).ok  # 50 s at 1 m/s, 5-s ramps of the drawworks at each end
@@ -58,7 +59,7 @@ def lowered_and_lengthened():
     short._lengthen(before["block_position_m"])  # as the drilling would once the hole is that much deeper
     after = short.snapshot()
     assert short.step(3000).ok  # the carried-over state is not quite at rest in the new geometry: 3 s to settle
-    long = Simulator(config(**HANG, **{"pipe.length_m": 5000.0}))
+    long = Simulator(config(**hang, **{"pipe.length_m": 5000.0}))
     assert long.step(9000).ok
     return {"before": before, "after": after, "hanging": hanging, "settled": _mean(short, 2.0), "ref": _mean(long, 2.0),
             "sim": short, "long": long}
@@ -113,8 +114,8 @@ DRILL = {"string.scheme": "chain", "string.elements": 50, "hoist.mode": "autodri
          "bit.rock_strength_pa": 20e6, "hoist.rop_window_s": 3.0}
 
 
-def _drill(every_m: float) -> tuple[Simulator, np.ndarray]:
-    sim = Simulator(config(**DRILL, **{"hoist.lengthen_every_m": every_m}))
+def _drill(every_m: float, scheme: str = "chain") -> tuple[Simulator, np.ndarray]:
+    sim = Simulator(config(**{**DRILL, "hoist.lengthen_every_m": every_m, "string.scheme": scheme}))
     rows = []
     for _ in range(140):  # 14 s: about 0.2 m at 50 m/h
         assert sim.step(100).ok
@@ -124,9 +125,10 @@ def _drill(every_m: float) -> tuple[Simulator, np.ndarray]:
     return sim, np.array(rows)
 
 
-def test_drilling_lengthens_the_string_without_disturbing_the_drilling():
-    sim, rows = _drill(0.05)
-    fixed, ref = _drill(0.0)
+@pytest.mark.parametrize("scheme", ("chain", "characteristics"))
+def test_drilling_lengthens_the_string_without_disturbing_the_drilling(scheme):
+    sim, rows = _drill(0.05, scheme)
+    fixed, ref = _drill(0.0, scheme)
     added = AXS.added_pipe_m(sim.snapshot().axial)
     hole = rows[-1, 0]
     length = sim._el.length_m * sim.config.string.elements
