@@ -255,7 +255,7 @@ def _axial_layout(p):
     n = N_EL_E
     pa = int(p[R.P_AX])
     am = pa + AX.N_AX_SCALAR_PARAM
-    sa = R.N_STATE + 2 * n
+    sa = int(D.axial_start(p))
     return pa, p[am:am + n], p[am + n:am + 2 * n + 1], p[am + 2 * n + 1:am + 3 * n + 1], sa, sa + 2 * n
 
 
@@ -359,6 +359,120 @@ def test_energy_balance_of_the_axial_string_while_drilling():
     balance = work - diss - (_axial_energy(s, p, sim) - e0)
     print(f"work in {work:.1f} J, dissipated {diss:.1f} J, balance {balance:.3g} J; WOB {min(wobs):.0f} to "
           f"{max(wobs):.0f} N; {held} held and {sliding_axially} axially sliding element-steps")
+    assert block_moves > 5000 and max(wobs) - min(wobs) > 1e3, "the autodriller must move the block, the WOB vary"
+    assert sliding_axially > 1000 and held > 1000, "the run must hold elements and slide them axially"
+    assert work > 1e4
+    assert abs(balance) <= 1e-4 * work, (balance, work)
+
+
+def _axial_only_energy(s, p) -> float:
+    """The axial string's energy [J] at kernel state ``s``: the elements' and the BHA's 1/2 m v^2, the axial
+    springs' 1/2 k du^2 (the hook's first) and the buoyed weight's potential (as in _axial_energy)."""
+    n = N_EL_E
+    pa, mass, ka, grav, sa, b = _axial_layout(p)
+    u, v = s[sa:sa + n], s[sa + n:sa + 2 * n]
+    zb, vb, zblk = s[b + AX.AS_ZB], s[b + AX.AS_VB], s[b + AX.AS_ZBLK]
+    stretch = np.diff(np.concatenate(([zblk], u, [zb])))
+    return (0.5 * float(np.sum(mass * v**2)) + 0.5 * p[pa + AX.AP_MB] * vb**2 + 0.5 * float(np.sum(ka * stretch**2))
+            - float(np.dot(grav, u)) - p[pa + AX.AP_GB] * zb)
+
+
+def _wave_axial_powers(s, u, p, sim, ds, o, z) -> tuple[float, float]:
+    """(power in: the line's into the BHA, the drawworks', Eq. 6's generalised force; power dissipated: the BHA's
+    (test_friction._bha_terms) and its axial drag and bit force x v_b, every element's resisting axial force x v)
+    [W] at an RK4 stage state ``s`` of the characteristics scheme with the axial string (rhs_wave_axial's rows)."""
+    from test_friction import _bha_terms
+
+    n = N_EL_E
+    D.rhs(s, u, p, ds, o)
+    pa, mass, ka, grav, sa, b = _axial_layout(p)
+    sw = R.N_STATE + 2 * n
+    tension = ka * np.diff(np.concatenate(([s[b + AX.AS_ZBLK]], s[sa:sa + n], [s[b + AX.AS_ZB]])))
+    resist_a = tension[1:] - tension[:-1] + grav - mass * ds[sa + n:sa + 2 * n]
+    v_el = s[sa + n:sa + 2 * n]
+    per_element = resist_a * v_el
+    w_el = s[R.N_STATE + n:R.N_STATE + 2 * n]
+    sliding = np.hypot(w_el * p[R.P_RTJ], v_el) >= p[R.P_DV]
+    assert (per_element[sliding] >= -1e-9 * max(1.0, float(np.abs(per_element).max()))).all(), \
+        "outside the stick band the wall and the mud only take energy out"
+    generalised, bha = _bha_terms(s, u, sim, o)
+    vb = s[b + AX.AS_VB]
+    line = z * (2.0 * s[sw + D.WS_ADN] - s[R.S_W]) * s[R.S_W]
+    return (line + generalised - o[R.O_HOOK] * s[b + AX.AS_VBLK],
+            float(per_element.sum()) + bha + p[pa + AX.AP_CB] * vb * vb + o[R.O_WOB] * vb)
+
+
+def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
+    """MODEL.md 9.9: the characteristics scheme with the axial string, drilling with the autodriller (60 kN, 20 rpm,
+    100-MPa rock, from the steady start, N = 20) over 10 s: the top drive's work into the top line and the
+    drawworks' = the nodes' friction and mud dissipation (the lines' own books, 7.7) + the axial rows', the BHA's
+    (RK4-integrated over the kernel's stages) + the change of the lines' Z dt sum(f^2 + g^2), the BHA's and the axial
+    string's energy, to 1e-4 of the work (a replica of integrate.advance's step, checked against the simulator).
+    The one-step lag of the coupling (each share of the friction takes its partner's speed of the step before or
+    after) costs nothing here: both shares dissipate by their own velocity."""
+    from drill_twin.core import drive_control as DC
+    from test_friction import _bha_energy
+
+    cfg = config(**{"string.scheme": "characteristics", "string.elements": N_EL_E, "hoist.mode": "autodriller",
+                    "bit.model": "rgd", "bit.wob_n": 60e3, "sim.initial_state": "steady",
+                    "drive.rotary_speed_rpm": 20.0, "drive.mode": "speed"})
+    sim = Simulator(cfg)
+    s, u, p, c = sim.kernel_arrays()
+    dt, n = cfg.sim.dt_s, N_EL_E
+    pw = int(p[R.P_WAVE])
+    z, cells = p[pw], int(p[pw + 1])
+    pa = int(p[R.P_AX])
+    sw = R.N_STATE + 2 * n
+    d0 = sw + D.WS_FR + 2 * n + 1
+    sa = int(D.axial_start(p))
+    b, ss = sa + 2 * n, sa + 2 * n + AX.N_AX_SCALAR_STATE
+    oc = D.offsets(n)[2]
+    rows = np.r_[0:R.N_STATE, sa:s.shape[0]]  # what the RK4 step integrates
+    ad, au, slot = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1, dtype=np.int64)
+    ds, o, ue = np.zeros(s.shape[0]), np.zeros(R.N_OUT), np.zeros(R.N_INPUT)
+
+    def energy(st):
+        return z * dt * float(np.sum(st[d0:d0 + 2 * cells] ** 2)) + _bha_energy(st, sim) + _axial_only_energy(st, p)
+
+    e0, work, diss = energy(s), 0.0, 0.0
+    held = sliding_axially = block_moves = 0
+    wobs = []
+    for step in range(10_000):
+        DC.drive_inputs(s, u, p, c, dt, ue, True)
+        AX.hoist_control(s, u[R.U_WOB], u[R.U_BLOCKV], p, sa, pa, n, dt)
+        D.wave_arrivals(s, p, ad, au, slot)
+        s[R.S_WTD] = ue[R.U_SPEED]  # the kinematic drive
+        k, pows = [], []
+        for a in (0.0, 0.5, 0.5, 1.0):
+            st = s.copy()
+            if k:
+                st[rows] = s[rows] + a * dt * k[-1][rows]
+            pows.append(_wave_axial_powers(st, ue, p, sim, ds, o, z))
+            k.append(ds.copy())
+            if a == 0.0:
+                surface_torque = o[R.O_TSURF]
+                wobs.append(o[R.O_WOB])
+        s[rows] += dt / 6.0 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])[rows]
+        work += dt / 6.0 * (pows[0][0] + 2 * pows[1][0] + 2 * pows[2][0] + pows[3][0])
+        diss += dt / 6.0 * (pows[0][1] + 2 * pows[1][1] + 2 * pows[2][1] + pows[3][1])
+        D.wave_step(s, p, dt, ad, au, slot)
+        w_td, w_el = s[R.S_WTD], s[R.N_STATE + n:R.N_STATE + 2 * n]
+        work += z * dt * w_td * (w_td - 2.0 * au[0])  # into the top line
+        diss += dt * float(np.dot(w_el, s[sw + D.WS_FR:sw + D.WS_FR + n] + p[oc:oc + n] * w_el))
+        work -= z * dt * (ad[n] ** 2 - (s[R.S_W] - ad[n]) ** 2)  # (the bottom line's loss is the BHA's gain, above)
+        AX.sweep(s, p, sa, ss, pa, n, s[R.S_PHI])
+        c[DC.C_TMEAS] = surface_torque
+        block_moves += int(s[b + AX.AS_VBLK] != 0.0)
+        v_el = s[sa + n:sa + 2 * n]
+        held += int((np.hypot(w_el * p[R.P_RTJ], v_el) < p[R.P_DV]).sum())
+        sliding_axially += int((np.abs(v_el) > 1e-3).sum())
+        if step % 2500 == 2499:  # the replica is the kernel: same states as the simulator
+            sim.step(2500)
+            np.testing.assert_allclose(s, sim.kernel_arrays()[0], rtol=1e-9, atol=1e-9)
+    balance = work - diss - (energy(s) - e0)
+    print(f"lines + axial: work in {work:.1f} J, dissipated {diss:.1f} J, balance {balance:.3g} J "
+          f"({balance / work:.2e}); WOB {min(wobs):.0f} to {max(wobs):.0f} N; {held} held and {sliding_axially} "
+          f"axially sliding element-steps")
     assert block_moves > 5000 and max(wobs) - min(wobs) > 1e3, "the autodriller must move the block, the WOB vary"
     assert sliding_axially > 1000 and held > 1000, "the run must hold elements and slide them axially"
     assert work > 1e4
