@@ -542,7 +542,15 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, ne
     if newtonian and WEAKENING_GONE * vwp <= x_lin * rtj and x_lin < a:
         if vv == 0.0:  # exactly that root (node_solve's fast path)
             return sg * x_lin, sg * tf
-        x = x_lin  # the axial sliding turns a little of the friction away from the rotation: Newton from there
+        y = x_lin * rtj
+        if vv <= 1e-4 * y * y:  # the axial speed turns a little of the friction away from the rotation: with
+            # eps = vv/y^2 the root is x_lin + tf (1 - dir(x_lin))/(z2 + c) to O(eps^2 tf/(z2 + c)), < 1e-8 of tf
+            # /(z2 + c) here (one fixed-point step of the balance; dir = y/|V| and its change over the step are
+            # O(eps))
+            x = x_lin + tf * (1.0 - y / math.sqrt(y * y + vv)) / (z2 + c)
+            y = x * rtj
+            return sg * x, sg * tf * y / math.sqrt(y * y + vv)
+        x = x_lin  # Newton from there
     else:
         x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
     tol = 1e-12 * (z2 * a + rho_s * tf)
@@ -617,14 +625,14 @@ def rhs_wave_axial(s, u, p, ds, o):
     """The rows the RK4 step takes under the characteristics scheme with the axial string (MODEL.md 9.9): the top
     drive's and the BHA's (the BHA with the bit force of the depth of cut), the BHA's and the elements' axial rows
     (each element's friction against the resultant velocity with its node's speed and friction torque held from
-    the last wave step), the block; the held entries (block velocity, autodriller integral, the cut surface, the
-    lengthening) have zero rate. The torsional nodes are solved by wave_step."""
+    the last wave step), the block; the held scalars (block velocity, autodriller integral, the sweep) have zero
+    rate, and the cut surface and the lengthening after them are not integrated (integrate.advance holds them).
+    The torsional nodes are solved by wave_step."""
     n = int(p[R.P_NEL])
     z = p[int(p[R.P_WAVE])]
     sw = R.N_STATE + 2 * n
     w0 = R.N_STATE + n
     pa = int(p[R.P_AX])
-    ncell = int(p[pa + AX.AP_NCELL])
     sa = axial_start(p)
     b = sa + 2 * n
     ss = b + AX.N_AX_SCALAR_STATE
@@ -642,8 +650,6 @@ def rhs_wave_axial(s, u, p, ds, o):
     ds[b + AX.AS_ZBLK] = s[b + AX.AS_VBLK]
     for k in range(AX.AS_VBLK, AX.N_AX_SCALAR_STATE):
         ds[b + k] = 0.0
-    for k in range(2 * ncell + AX.N_AX_TAIL):
-        ds[ss + k] = 0.0
     hook = p[ak] * (s[sa] - s[b + AX.AS_ZBLK])
     ta_above = hook
     for i in range(n):
@@ -732,12 +738,13 @@ def wave_step(s, p, dt, ad, au, slot):
             ta_below = p[ak + i + 1] * (below - s[sa + i])
             va = s[sa + n + i]
             cap_f = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i])
-            cap_t = -1.0  # sliding axially: the node cannot be held
-            if abs(va) < band:  # held axially: the torsion may take what the axial hold leaves of rho_s mu N
+            wf = ad[i] + au[i + 1]
+            cap_t = -1.0  # sliding axially (or loaded beyond the whole static capacity): the node is not held
+            if abs(va) < band and abs(z2 * wf) <= rtj * rho_s * cap_f + edge:  # held axially: the torsion may
+                # take what the axial hold leaves of rho_s mu N
                 fa_req = ta_below - ta_above + p[ag + i] - p[ac + i] * va + p[am + i] * va / tau
                 cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))
-            w, f = node_solve_axial(ad[i] + au[i + 1], w_old, rtj * cap_f, cap_t, va, c, z2, rho_s, rtj, vwp,
-                                    edge, newtonian, p)
+            w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p)
             ta_above = ta_below
         else:
             w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, rho_s, g, edge, newtonian, p)

@@ -115,8 +115,8 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     # whose step rewrites only the cells it reads (wave_arrivals' ad, au: restored from them on a fault) and whose
     # cells are finite when the node speeds that made them are (MODEL.md 7.7); with the axial string its block too
     n_head = sw + WS_FR + 2 * n_el + 1 if waves else n_state
-    a0 = sa if waves and pa != 0 else 0
-    a1 = n_state if waves and pa != 0 else 0
+    a0 = sa if waves and pa != 0 else 0  # the axial rows the RK4 step integrates (the cut surface and the
+    a1 = ss if waves and pa != 0 else 0  # lengthening after them are held: the stages read them from tmp)
     n_held = sw + WS_FR + n_el if a1 else sw + N_WAVE_HEAD  # what the stages read and do not integrate
     ad = np.empty(n_el + 1)
     au = np.empty(n_el + 1)
@@ -125,8 +125,9 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     for k in range(n_steps):
         for i in range(n_head):
             prev[i] = s[i]
-        for i in range(a0, a1):
-            prev[i] = s[i]
+        if a1:
+            for i in range(a0, n_state):
+                prev[i] = s[i]
         cprev[:] = c
         drive_inputs(s, u, p, c, dt, ue, True)
         if pa != 0:  # the drawworks' digital control, held over the step like the drive's
@@ -135,6 +136,9 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
             wave_arrivals(s, p, ad, au, slot)  # also the node speeds and frictions of the last wave step)
             for i in range(sw if a1 == 0 else N_STATE, n_held):
                 tmp[i] = s[i]
+            if a1:
+                for i in range(a1, n_state):
+                    tmp[i] = s[i]
         rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk, a0, a1)
         if waves:
             wave_step(s, p, dt, ad, au, slot)
@@ -146,8 +150,9 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
                 wave_cells_restore(s, p, ad, au, slot)
             for i in range(n_head):
                 s[i] = prev[i]
-            for i in range(a0, a1):
-                s[i] = prev[i]
+            if a1:
+                for i in range(a0, n_state):
+                    s[i] = prev[i]
             c[:] = cprev
             outputs_at(s, u, p, c, dt, o)
             return STATUS_NONFINITE, k

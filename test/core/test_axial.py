@@ -427,7 +427,7 @@ def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
     sa = int(D.axial_start(p))
     b, ss = sa + 2 * n, sa + 2 * n + AX.N_AX_SCALAR_STATE
     oc = D.offsets(n)[2]
-    rows = np.r_[0:R.N_STATE, sa:s.shape[0]]  # what the RK4 step integrates
+    rows = np.r_[0:R.N_STATE, sa:ss]  # what the RK4 step integrates (the cut surface is held)
     ad, au, slot = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1, dtype=np.int64)
     ds, o, ue = np.zeros(s.shape[0]), np.zeros(R.N_OUT), np.zeros(R.N_INPUT)
 
