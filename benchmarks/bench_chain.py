@@ -23,9 +23,11 @@ def c_steps_per_s(binary: Path, n: int, steps: int) -> float:
 
 def ours_steps_per_s(n: int, steps: int) -> float:
     from drill_twin.config_io import load_config
+    from drill_twin.core.params import TABLE1_WOB_N, TORSIONAL_MODEL
     from drill_twin.core.simulator import Simulator
 
-    sim = Simulator(load_config(overrides={"string.elements": n}))
+    sim = Simulator(load_config(overrides={**TORSIONAL_MODEL, "bit.wob_n": TABLE1_WOB_N,  # the torsional string
+                                           "string.elements": n}))
     sim.step(100)  # compile / load the cache
     best = 0.0
     for _ in range(3):

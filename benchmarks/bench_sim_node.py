@@ -259,13 +259,16 @@ def main() -> None:
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from drill_twin.core.params import Config
+    from drill_twin.core.params import TORSIONAL_MODEL, Config
     from drill_twin.core.settings import replace_dotted
     from drill_twin.ros.sim_node import SimNode
 
     from drill_twin.config_io import parse_set
 
-    cfg = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 5000.0, **parse_set(args.set)})
+    # the bench's case: the torsional twin on a straight hole with an even 5 kN m of friction (the axial string: --set
+    # hoist.mode=autodriller --set bit.model=rgd --set pipe.torque_loss_n_m=-1, and a survey for its wall forces)
+    cfg = replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 5000.0, **TORSIONAL_MODEL,
+                                    **parse_set(args.set)})
     ctx = Context()
     rclpy.init(context=ctx, domain_id=args.domain_id)
     child = Child(args.domain_id)

@@ -34,6 +34,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 from drill_twin.config_io import load_config  # noqa: E402
 from drill_twin.core import rotor as R  # noqa: E402
 from drill_twin.core.drive_control import drive_label  # noqa: E402
+from drill_twin.core.params import TORSIONAL_MODEL  # noqa: E402
 from drill_twin.core.simulator import Simulator, procedure_end_s  # noqa: E402
 
 DRIVES = ({"drive.mode": "speed"}, {}, {"drive.controller": "softspeed"}, {"drive.controller": "ztorque"})
@@ -50,7 +51,7 @@ def window_metrics(t, w_bit, w_td, torque, motor, omega, vib) -> dict:
 
 
 def in_loop(rpm: float, wob: float, duration: float, extra: dict) -> dict:
-    cfg = load_config(overrides={"drive.rotary_speed_rpm": rpm, "bit.wob_n": wob, **extra})
+    cfg = load_config(overrides={**TORSIONAL_MODEL, "drive.rotary_speed_rpm": rpm, "bit.wob_n": wob, **extra})
     sim = Simulator(cfg)
     t0 = time.process_time()
     t, st, out = sim.record(int(round(duration * 100)), every=int(round(0.01 / cfg.sim.dt_s)))
@@ -71,7 +72,7 @@ def emulated_node(rpm: float, wob: float, duration: float, method: str, on_s: fl
     from drill_twin.core.drive_control import Controller
     from drill_twin.core.simulator import procedure_end_s
 
-    cfg = load_config(overrides={"drive.rotary_speed_rpm": rpm, "bit.wob_n": wob})
+    cfg = load_config(overrides={**TORSIONAL_MODEL, "drive.rotary_speed_rpm": rpm, "bit.wob_n": wob})
     sim, ctrl = Simulator(cfg), Controller(cfg, method)
     omega, slot = rpm * math.pi / 30.0, int(round(0.01 / cfg.sim.dt_s))
     on = procedure_end_s(cfg.sim) if on_s is None else on_s

@@ -56,8 +56,8 @@
       stick_band_m_s: 0.01  # karnopp: slip speed below which a contact holds (up to its static limit); a finite value in (0, 1] m/s
       stick_time_s: 0.005  # karnopp: time constant with which a held contact's slip speed relaxes to zero; a finite value in (0, 1] s
     bit:
-      model: seed  # seed = Eq. 14 with the WOB imposed | rgd = cutting + wear-flat contact of a PDC bit with the depth of cut (MODEL.md 9.3); one of 'seed', 'rgd'
-      wob_n: 20000.0  # weight on bit (Table 1); must stay below buckling; a finite value in [0, 1e+06] N
+      model: rgd  # seed = Eq. 14 with the WOB imposed | rgd = cutting + wear-flat contact of a PDC bit with the depth of cut (MODEL.md 9.3); one of 'seed', 'rgd'
+      wob_n: 60000.0  # weight on bit (Table 1: 20 kN, below the rgd bit's wear-flat threshold of 36 kN); must stay below buckling; a finite value in [0, 1e+06] N
       b0_m: 0.014  # b0: bit-rock torque scale ('rock strength'); a finite value in [0, 1] m
       b1_s_rad: 1.51  # b1 (Table 1); a finite value in (0, 1000] s/rad
       b2_s_rad: 8.5  # b2 (Table 1); a finite value in [0, 1000] s/rad
@@ -85,7 +85,7 @@
       wob_slew_n_s: 0.0  # WOB setpoint slew limit; 0 = none; a finite value in [0, 1e+07] N/s
       command_timeout_s: 0.0  # stale-setpoint timeout; 0 = hold the last setpoint forever; a finite value in [0, 3600] s
     hoist:
-      mode: wob  # wob = the WOB imposed at the bit, no axial string (the seed's) | autodriller = axial string, the twin's autodriller moves the block to hold cmd/wob | block_velocity = axial string, the block follows cmd/block_velocity (MODEL.md 9.2); one of 'wob', 'autodriller', 'block_velocity'
+      mode: autodriller  # wob = the WOB imposed at the bit, no axial string (the seed's) | autodriller = axial string, the twin's autodriller moves the block to hold cmd/wob | block_velocity = axial string, the block follows cmd/block_velocity (MODEL.md 9.2); one of 'wob', 'autodriller', 'block_velocity'
       lines: 10  # lines strung between crown and travelling block; a finite value in [2, 24]
       line_diameter_m: 0.0349  # drilling-line diameter (1-3/8 in); a finite value in [0.005, 0.1] m
       line_fill_factor: 0.4  # metallic area / d^2 of the line (6x19 IWRC: 0.40); a finite value in [0.1, 0.785]

@@ -16,6 +16,7 @@ import argparse
 import numpy as np
 
 from drill_twin.config_io import load_config
+from drill_twin.core.params import TABLE1_WOB_N, TORSIONAL_MODEL
 from drill_twin.offline import run_offline
 
 CASES = [(25, 40.0, "rest"), (65, 40.0, "rest"), (65, 50.0, "off_bottom"), (65, 100.0, "rest"),
@@ -50,7 +51,8 @@ def zigzag_ratio(speeds: np.ndarray, held_rad_s: float = 1e-6) -> float:
 
 
 def run_case(inc: int, rpm: float, start: str, n: int, duration: float, extra: dict) -> dict:
-    cfg = load_config(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
+    cfg = load_config(overrides={**TORSIONAL_MODEL, "bit.wob_n": TABLE1_WOB_N,  # (MODEL.md 7.4's study)
+                                 "well.survey": WELLS[inc], "well.inclination_deg": float(inc),
                                  "drive.rotary_speed_rpm": rpm, "string.elements": n, "sim.initial_state": start,
                                  **extra})
     speeds = []  # the element speeds, every 10th sample after the start transient (5 s)

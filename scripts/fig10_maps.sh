@@ -11,6 +11,7 @@ dt=${DRILL_TWIN:-.venv/bin/drill-twin}
 duration=60; [ "$init" = off_bottom ] && duration=70
 common=(--set well.survey=auto --set well.inclination_deg=65 --set contact.stiffness_n_m=4e6
         --set pipe.friction_open_hole=0.35 --set bit.wob_n=35000 --set sim.initial_state="$init"
+        --set hoist.mode=wob --set bit.model=seed
         --duration "$duration" --settle 20 --no-progress --force)
 if [ "$model" = lumped ]; then
   common+=(--set string.model=lumped --set bha.lateral_load=paper --set contact.friction_model=regularised

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 
 from drill_twin.config_io import load_config
+from drill_twin.core.params import TABLE1_WOB_N, TORSIONAL_MODEL
 from drill_twin.core import vibration as V
 from drill_twin.core.batch import run_batch
 from drill_twin.core.muds import MUD_PRESETS, mud_settings
@@ -23,7 +24,8 @@ def main() -> None:
     args = ap.parse_args()
     extra = dict(item.split("=", 1) for item in args.set)
     cells = [(mud, rpm) for mud in MUD_PRESETS for rpm in args.rpm]
-    cfgs = [load_config(overrides={**mud_settings(mud), "drive.rotary_speed_rpm": rpm, **extra})
+    cfgs = [load_config(overrides={**TORSIONAL_MODEL, "bit.wob_n": TABLE1_WOB_N, **mud_settings(mud),
+                                   "drive.rotary_speed_rpm": rpm, **extra})
             for mud, rpm in cells]
     res = run_batch(cfgs, args.duration)
     print("| mud | rpm | regime | severity | stuck fraction | bit speed min..max [rad/s] | Taylor number |")

@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from drill_twin.config_io import load_config
-from drill_twin.core.params import SEED_MODEL
+from drill_twin.core.params import SEED_MODEL, TABLE1_WOB_N, TORSIONAL_MODEL
 from drill_twin.offline import run_offline
 from drill_twin.plots import bit_speed_comparison, simulation_figures
 
@@ -23,8 +23,9 @@ WELLS = {0: "vertical_5000", 25: "build_hold_25", 45: "build_hold_45", 65: "buil
 
 
 #: The tables and figures of docs/RESULTS.md were made with the ideal speed drive (the default until the rig's PI
-#: drive, MODEL.md 3.8); SEED_MODEL has it too.
-MODEL: dict = {"drive.mode": "speed"}
+#: drive, MODEL.md 3.8; SEED_MODEL has it too) and, as the seed's figures, the WOB imposed at the bit with Eq. 14
+#: (params.TORSIONAL_MODEL: the default until the twin drilled, issue 18).
+MODEL: dict = {"drive.mode": "speed", **TORSIONAL_MODEL, "bit.wob_n": TABLE1_WOB_N}
 
 
 def run(inc: int, duration: float, **overrides):

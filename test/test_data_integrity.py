@@ -12,7 +12,7 @@ from mcap.writer import CompressionType, Writer
 
 from drill_twin import offline
 from drill_twin.core.errors import ParameterError
-from drill_twin.core.params import Config
+from drill_twin.core.params import TORSIONAL_MODEL, Config
 from drill_twin.core.settings import replace_dotted
 from drill_twin.mcap_io import CorruptMcapError, McapLogWriter, open_log
 from drill_twin.mcap_io.integrity import verify
@@ -182,7 +182,7 @@ def test_player_never_publishes_a_message_outside_the_file_time_range(tmp_path):
 # -- offline memory --------------------------------------------------------------------------------------------------
 
 def _cfg() -> Config:
-    return replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 5000.0,
+    return replace_dotted(Config(), {"well.survey": "", "pipe.torque_loss_n_m": 5000.0, **TORSIONAL_MODEL,
                                      "sim.initial_state": "rest"})  # drilling from t = 0: window metrics exist
 
 

@@ -61,8 +61,8 @@ def small(tmp_path_factory):
 def test_an_edited_metadata_value_is_not_laundered(small, tmp_path):
     path, original = small
     data = path.read_bytes()
-    at = data.index(b"wob_n: 20000.0")
-    (tmp_path / "edit.mcap").write_bytes(data.replace(b"wob_n: 20000.0", b"wob_n: 30000.0", 1))
+    at = data.index(b"wob_n: 60000.0")
+    (tmp_path / "edit.mcap").write_bytes(data.replace(b"wob_n: 60000.0", b"wob_n: 30000.0", 1))
     refused = drill_twin("resimulate", "edit.mcap", cwd=tmp_path)
     assert refused.returncode == 2 and "data section CRC mismatch" in refused.stderr, refused.stderr
     out = drill_twin("recover", "edit.mcap", "fixed.mcap", cwd=tmp_path)

@@ -142,6 +142,7 @@ def test_cli_summary_names_the_start_and_holds_no_nan(tmp_path, capsys):
     out = tmp_path / "m.csv"
     assert main(["sweep", "--set", "well.survey=", "--set", "pipe.torque_loss_n_m=4000", "--set",
                  "string.model=lumped", "--set", "bha.lateral_load=paper", "--set", "drive.mode=speed",
+                 "--set", "hoist.mode=wob", "--set", "bit.model=seed",
                  "--set", "sim.initial_state=steady",
                  "--set", "contact.friction_model=regularised", "--set", "vibration.stick_speed_rad_s=0.5",
                  "--x", "rotary_speed_rpm=5,80,120", "--y", "bit.wob_n=10000,40000",

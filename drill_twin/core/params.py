@@ -140,9 +140,10 @@ class BitParams:
     """Bit-rock interaction: the seed's Eq. 14 (T = WOB*b0*(tanh(b1*w) + b2*w/(1 + b3*w^2))) or the drag-bit
     model of Detournay & Defourny 1992 / Richard, Germay & Detournay 2007 with the depth of cut (MODEL.md 9.3)."""
 
-    model: str = setting("seed", "", doc="seed = Eq. 14 with the WOB imposed | rgd = cutting + wear-flat contact "
+    model: str = setting("rgd", "", doc="seed = Eq. 14 with the WOB imposed | rgd = cutting + wear-flat contact "
                          "of a PDC bit with the depth of cut (MODEL.md 9.3)", choices=("seed", "rgd"), live=False)
-    wob_n: float = setting(20000.0, "N", 0.0, 1e6, "weight on bit (Table 1); must stay below buckling")
+    wob_n: float = setting(60000.0, "N", 0.0, 1e6, "weight on bit (Table 1: 20 kN, below the rgd bit's wear-flat "
+                           "threshold of 36 kN); must stay below buckling")
     b0_m: float = setting(0.014, "m", 0.0, 1.0, "b0: bit-rock torque scale ('rock strength')")
     b1_s_rad: float = setting(1.51, "s/rad", 0.0, 1000.0, "b1 (Table 1)", lo_open=True)
     b2_s_rad: float = setting(8.5, "s/rad", 0.0, 1000.0, "b2 (Table 1)")
@@ -211,7 +212,7 @@ class ControllerParams:
 class HoistParams:
     """The top of the string: hook, block and drawworks, and the twin's autodriller (MODEL.md 9.2)."""
 
-    mode: str = setting("wob", "", doc="wob = the WOB imposed at the bit, no axial string (the seed's) | "
+    mode: str = setting("autodriller", "", doc="wob = the WOB imposed at the bit, no axial string (the seed's) | "
                         "autodriller = axial string, the twin's autodriller moves the block to hold cmd/wob | "
                         "block_velocity = axial string, the block follows cmd/block_velocity (MODEL.md 9.2)",
                         choices=("wob", "autodriller", "block_velocity"), live=False)
@@ -281,10 +282,14 @@ class Config:
 #: The seed's 3-DOF model as it is (corrected): the lumped string, the paper's gravity load and its ideal speed
 #: drive. Logs written before these settings existed were made by it, so re-simulation fills their missing keys
 #: from here (MODEL.md 6).
+#: The twin before it drilled by default (issue 18): the WOB imposed at the bit, Eq. 14, no axial string. The
+#: torsional results of RESULTS.md (at Table 1's bit.wob_n = 20 kN) and the rig follower's members (FOLLOW.md) use it.
+TORSIONAL_MODEL = {"hoist.mode": "wob", "bit.model": "seed"}
+#: Table 1's weight on bit [N] (the default before issue 18; below the rgd bit's wear-flat threshold).
+TABLE1_WOB_N = 20000.0
 SEED_MODEL = {"string.model": "lumped", "string.scheme": "chain", "bha.lateral_load": "paper", "drive.mode": "speed",
               "contact.friction_model": "regularised",
-              "well.casing_shoe_md_m": 0.0, "vibration.stick_speed_rad_s": 0.5, "hoist.mode": "wob",
-              "bit.model": "seed"}
+              "well.casing_shoe_md_m": 0.0, "vibration.stick_speed_rad_s": 0.5, **TORSIONAL_MODEL}
 
 #: Settings that were renamed: a log or file holding the old key gives its value to each new key it lacks.
 RENAMED = {"pipe.friction_coeff": ("pipe.friction_open_hole", "pipe.friction_cased")}

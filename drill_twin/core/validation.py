@@ -64,6 +64,10 @@ def validate(cfg: Config) -> Config:
              "'wob' with string.model = lumped", "the axial string is the distributed string's (MODEL.md 9)")
     _require(h.mode == "wob" or cfg.bit.model == "rgd", "bit.model", cfg.bit.model,
              f"'rgd' with hoist.mode = {h.mode}", "Eq. 14 has no depth of cut: the bit could not drill")
+    _require(h.mode == "wob" or p.torque_loss_n_m < 0.0, "pipe.torque_loss_n_m", p.torque_loss_n_m,
+             f"-1 (the wall friction of the well's torque-drag) with hoist.mode = {h.mode}",
+             "the axial string's wall friction follows its own tension and the survey (MODEL.md 9.1); a fixed T_z "
+             "is the torsional twin's (hoist.mode = wob)")
     if cfg.string.model == "distributed" and cfg.string.scheme == "characteristics":  # (the lumped model has no
         # torsional string: the setting does not apply to it)
         why = "the characteristics scheme carries the torsional waves between true-stick friction nodes (MODEL.md 7.7)"

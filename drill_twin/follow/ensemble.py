@@ -27,7 +27,7 @@ from ..core import vibration as V
 from ..core.coupling import element_friction
 from ..core.errors import ParameterError
 from ..core.integrate import advance_batch
-from ..core.params import Config
+from ..core.params import TORSIONAL_MODEL, Config
 from ..core.settings import replace_dotted
 from ..core.simulator import Simulator
 from ..core.steady import steady_state
@@ -124,14 +124,14 @@ def stable_friction_max(cfg: Config, lo: float, hi: float) -> float:
 def model_config(cfg: Config, s: FollowSettings) -> Config:
     """The members' configuration: ``cfg`` with the follower's element count, a kinematic (speed) drive, on the chain
     (string.scheme = chain: the members' friction-change twist and resampling act on the chain's 9 + 2N state,
-    FOLLOW.md)."""
+    FOLLOW.md), torsional (params.TORSIONAL_MODEL: the WOB imposed at the bit, the measured one, FOLLOW.md 1)."""
     if cfg.string.model != "distributed":
         raise ParameterError("string.model", cfg.string.model, "'distributed' for the rig follower")
     if cfg.pipe.torque_loss_n_m >= 0.0 or cfg.well.survey == "":
         raise ParameterError("pipe.torque_loss_n_m / well.survey", (cfg.pipe.torque_loss_n_m, cfg.well.survey),
                              "-1 and a survey: the follower estimates the friction of the well's torque-drag")
     return replace_dotted(cfg, {"string.elements": s.model_elements, "string.scheme": "chain", "drive.mode": "speed",
-                                "drive.max_rotary_speed_rpm": 1000.0})
+                                "drive.max_rotary_speed_rpm": 1000.0, **TORSIONAL_MODEL})
 
 
 @dataclass(frozen=True)

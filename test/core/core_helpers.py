@@ -1,8 +1,15 @@
 """Shared helpers for the core tests (no ROS)."""
 from __future__ import annotations
 
-from drill_twin.core.params import SEED_MODEL, Config
+from drill_twin.config_io import load_config
+from drill_twin.core.params import SEED_MODEL, TABLE1_WOB_N, TORSIONAL_MODEL, Config
 from drill_twin.core.settings import replace_dotted
+
+
+def load_torsional(path=None, overrides=None) -> Config:
+    """config_io.load_config of the torsional twin (params.TORSIONAL_MODEL: the WOB imposed at the bit, Eq. 14, no
+    axial string) at Table 1's WOB, for the tests of the torsion; ``overrides`` win."""
+    return load_config(path, overrides={**TORSIONAL_MODEL, "bit.wob_n": TABLE1_WOB_N, **(overrides or {})})
 
 
 def make_config(**dotted) -> Config:

@@ -21,7 +21,7 @@ from drill_twin.core.torque_drag import tripping_hook_load
 
 AXIAL = {"hoist.mode": "block_velocity", "bit.model": "rgd", "bit.wob_n": 0.0}
 #: A vertical hole without friction, mud drag or bit: the bar alone.
-BAR = {**AXIAL, "well.survey": "", "well.inclination_deg": 0.0, "pipe.torque_loss_n_m": 0.0,
+BAR = {**AXIAL, "well.survey": "", "well.inclination_deg": 0.0,
        "pipe.friction_cased": 0.0, "pipe.friction_open_hole": 0.0, "well.mud_viscosity_pa_s": 0.0,
        "drive.rotary_speed_rpm": 0.0, "sim.initial_state": "off_bottom", "bha.eccentricity_m": 0.0}
 
@@ -176,7 +176,8 @@ def test_rotation_takes_the_drag_off_the_slack_off_hook_load(trip_reference, sch
 
 
 def test_rgd_torque_in_wob_mode_is_the_closed_form():
-    cfg = config(**{"bit.model": "rgd", "bit.wob_n": 60e3, "sim.initial_state": "steady", "drive.mode": "speed"})
+    cfg = config(**{"hoist.mode": "wob", "bit.model": "rgd", "bit.wob_n": 60e3, "sim.initial_state": "steady",
+                    "drive.mode": "speed"})
     sim = Simulator(cfg)
     assert sim.step(100).ok
     w = sim.snapshot()["w_rad_s"]
@@ -188,7 +189,7 @@ def test_rgd_torque_in_wob_mode_is_the_closed_form():
 
 def test_seed_bit_cannot_drill_with_the_axial_string():
     with pytest.raises(ParameterError, match="bit.model"):
-        Simulator(config(**{"hoist.mode": "autodriller"}))
+        Simulator(config(**{"hoist.mode": "autodriller", "bit.model": "seed"}))
     with pytest.raises(ParameterError, match="hoist.mode"):
         Simulator(config(**{**AXIAL, "string.model": "lumped", "contact.friction_model": "regularised"}))
 

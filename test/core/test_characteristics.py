@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from drill_twin.config_io import load_config
 from drill_twin.core import distributed as D
 from drill_twin.core import rotor as R
 from drill_twin.core.batch import run_batch
@@ -16,7 +15,7 @@ from drill_twin.core.drive_control import pipe_impedance
 from drill_twin.core.errors import ParameterError
 from drill_twin.core.simulator import Simulator
 
-from core_helpers import conservative
+from core_helpers import conservative, load_torsional
 
 WAVES = {"string.model": "distributed", "bha.lateral_load": "buoyed_modal", "string.scheme": "characteristics",
          "contact.friction_model": "karnopp"}
@@ -46,7 +45,7 @@ def test_a_torque_step_reaches_the_bha_after_exactly_the_travel_time():
 
 
 def test_a_node_holds_at_exactly_zero_below_its_static_limit_and_breaks_away_in_the_step_it_is_exceeded():
-    cfg = load_config(overrides=WAVES)
+    cfg = load_torsional(overrides=WAVES)
     p = Simulator(cfg).kernel_arrays()[2]
     z = pipe_impedance(cfg)
     tf, c = 400.0, 0.5
@@ -64,7 +63,7 @@ def test_a_node_holds_at_exactly_zero_below_its_static_limit_and_breaks_away_in_
 
 
 def test_stick_slip_holds_pipe_nodes_at_exactly_zero():
-    cfg = load_config(overrides={**WAVES, "well.survey": "build_hold_65", "well.inclination_deg": 65.0,
+    cfg = load_torsional(overrides={**WAVES, "well.survey": "build_hold_65", "well.inclination_deg": 65.0,
                                  "drive.rotary_speed_rpm": 40.0, "sim.initial_state": "rest"})
     sim = Simulator(cfg)
     zero = 0
@@ -79,8 +78,8 @@ def test_stick_slip_holds_pipe_nodes_at_exactly_zero():
 
 def test_steady_start_stays_steady_with_the_chains_torque_balance():
     over = {"well.survey": "build_hold_65", "bha.eccentricity_m": 0.0, "sim.initial_state": "steady"}
-    waves = Simulator(load_config(overrides={**over, "string.scheme": "characteristics"}))
-    chain = Simulator(load_config(overrides=over))
+    waves = Simulator(load_torsional(overrides={**over, "string.scheme": "characteristics"}))
+    chain = Simulator(load_torsional(overrides=over))
     assert waves.step(5000).ok and chain.step(5000).ok
     a, b = waves.snapshot(), chain.snapshot()
     omega = a.targets[R.U_SPEED]
@@ -111,7 +110,7 @@ def test_stick_slip_without_the_pipes_weakening_leaves_a_smooth_profile():
     stick-slip): the default scheme's node speeds keep rms second difference <= 0.5 x rms first difference once
     the start has passed. The roughness of the shipped case (1.3-1.9) comes with the pipe's velocity weakening,
     a negative damping at every wavelength, not from a mode of the scheme."""
-    cfg = load_config(overrides={"drive.rotary_speed_rpm": 40.0, "sim.initial_state": "rest",
+    cfg = load_torsional(overrides={"drive.rotary_speed_rpm": 40.0, "sim.initial_state": "rest",
                                  "pipe.static_friction_ratio": 1.0})
     assert cfg.string.scheme == "characteristics"
     sim = Simulator(cfg)
@@ -125,7 +124,7 @@ def test_stick_slip_without_the_pipes_weakening_leaves_a_smooth_profile():
 
 
 def test_the_batch_engine_runs_the_same_kernel():
-    cfgs = [load_config(overrides={**WAVES, "well.survey": "build_hold_65", "drive.rotary_speed_rpm": rpm,
+    cfgs = [load_torsional(overrides={**WAVES, "well.survey": "build_hold_65", "drive.rotary_speed_rpm": rpm,
                                    "sim.initial_state": "rest"}) for rpm in (40.0, 90.0)]
     res = run_batch(cfgs, 3.0, steps_per_call=700)
     assert (res.status == 0).all()
@@ -139,7 +138,7 @@ def test_the_batch_engine_runs_the_same_kernel():
 def test_the_batch_engine_runs_the_axial_string_on_the_lines_as_the_simulator():
     """The axial string on the characteristics scheme (MODEL.md 9.9) in the batch engine: each row, drilling with
     the autodriller at its own WOB, ends where its Simulator does, bit for bit (the axial block after the cells)."""
-    cfgs = [load_config(overrides={**WAVES, "well.survey": "build_hold_65", "drive.rotary_speed_rpm": 120.0,
+    cfgs = [load_torsional(overrides={**WAVES, "well.survey": "build_hold_65", "drive.rotary_speed_rpm": 120.0,
                                    "sim.initial_state": "steady", "hoist.mode": "autodriller", "bit.model": "rgd",
                                    "bit.wob_n": wob}) for wob in (40e3, 80e3)]
     res = run_batch(cfgs, 2.0, steps_per_call=700)
@@ -157,7 +156,7 @@ def test_the_batch_engine_runs_the_axial_string_on_the_lines_as_the_simulator():
 def test_the_batch_engine_pads_a_shorter_string_and_runs_it_as_the_simulator():
     """Scenarios of different pipe lengths in one batch (a Fig. 10(a) map): the shorter string's cells are fewer,
     its row is zero-padded, and each row ends where its own Simulator does, bit for bit."""
-    cfgs = [load_config(overrides={**WAVES, "well.survey": "auto", "pipe.length_m": length,
+    cfgs = [load_torsional(overrides={**WAVES, "well.survey": "auto", "pipe.length_m": length,
                                    "drive.rotary_speed_rpm": 60.0, "sim.initial_state": "rest"})
             for length in (3000.0, 5000.0)]
     res = run_batch(cfgs, 2.0, steps_per_call=700)
@@ -174,7 +173,7 @@ def test_the_batch_engine_pads_a_shorter_string_and_runs_it_as_the_simulator():
 
 
 def test_set_state_rebuilds_the_lines_and_the_scheme_is_validated():
-    cfg = load_config(overrides={**WAVES, "sim.initial_state": "steady", "bha.eccentricity_m": 0.0})
+    cfg = load_torsional(overrides={**WAVES, "sim.initial_state": "steady", "bha.eccentricity_m": 0.0})
     sim = Simulator(cfg)
     steady = sim.snapshot().state
     sim.step(100)
@@ -193,6 +192,6 @@ def test_set_state_rebuilds_the_lines_and_the_scheme_is_validated():
     sim.step(500)
     np.testing.assert_array_equal(sim.kernel_arrays()[0], ref)
     with pytest.raises(ParameterError, match="contact.friction_model"):
-        load_config(overrides={**WAVES, "contact.friction_model": "regularised"})
+        load_torsional(overrides={**WAVES, "contact.friction_model": "regularised"})
     with pytest.raises(ParameterError, match="string.elements"):
-        load_config(overrides={**WAVES, "sim.dt_s": 0.01})
+        load_torsional(overrides={**WAVES, "sim.dt_s": 0.01})

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from drill_twin.config_io import load_config
 from drill_twin.core import distributed as D
 from drill_twin.core import rotor as R
 from drill_twin.core.bit_rock import bit_torque
@@ -19,7 +18,7 @@ from drill_twin.core.simulator import Simulator, off_bottom_commands, procedure_
 from drill_twin.core.torque_drag import torque_drag
 from drill_twin.offline import run_offline
 
-from core_helpers import conservative, energy_drift, make_config
+from core_helpers import conservative, energy_drift, load_torsional, make_config
 
 DIST = {"string.model": "distributed", "bha.lateral_load": "buoyed_modal"}
 WELLS = {25: "build_hold_25", 65: "build_hold_65"}
@@ -114,7 +113,7 @@ def test_torque_step_reaches_the_bha_after_the_wave_travel_time():
 
 
 def test_steady_rotation_torque_balance():
-    cfg = load_config(overrides={"well.survey": "build_hold_65", "bha.eccentricity_m": 0.0,
+    cfg = load_torsional(overrides={"well.survey": "build_hold_65", "bha.eccentricity_m": 0.0,
                                  "sim.initial_state": "steady"})
     sim = Simulator(cfg)
     assert sim.step(5000).ok  # 5 s of steady rotation
@@ -139,7 +138,7 @@ def test_steady_rotation_torque_balance():
 
 @pytest.mark.parametrize("model", ["soft", "stiff"])
 def test_element_friction_sums_to_the_torque_drag_loss(model):
-    cfg = load_config(overrides={"pipe.torque_drag_model": model, "string.elements": 37})
+    cfg = load_torsional(overrides={"pipe.torque_drag_model": model, "string.elements": 37})
     fr = element_friction(cfg, 20e3)
     p = cfg.pipe
     res = torque_drag(survey_for(cfg), wob_n=20e3, bit_torque_n_m=0.0, mu=p.friction_open_hole, model=model,
@@ -153,7 +152,7 @@ def test_element_friction_sums_to_the_torque_drag_loss(model):
 
 
 def test_wob_change_recomputes_the_element_loads():
-    sim = Simulator(load_config(overrides={"sim.initial_state": "rest"}))
+    sim = Simulator(load_torsional(overrides={"sim.initial_state": "rest"}))
     before = sim.snapshot().torque_loss_n_m
     sim.set_commands(wob_n=60e3)
     p = sim.kernel_arrays()[2]
@@ -182,7 +181,7 @@ def test_exact_couette_damping():
 
 
 def test_off_bottom_start_follows_the_rig_procedure():
-    cfg = load_config(overrides={"sim.initial_state": "off_bottom", "sim.spinup_s": 4.0, "sim.off_bottom_s": 2.0,
+    cfg = load_torsional(overrides={"sim.initial_state": "off_bottom", "sim.spinup_s": 4.0, "sim.off_bottom_s": 2.0,
                                  "sim.wob_ramp_s": 4.0, "sim.duration_s": 20.0})
     sim = Simulator(cfg)
     speed, wob = cfg.drive.rotary_speed_rpm * math.pi / 30, cfg.bit.wob_n
@@ -209,7 +208,7 @@ def test_lumped_model_is_the_seed_model_unchanged():
 
 
 def _metrics(inc: int, rpm: float, n: int):
-    cfg = load_config(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
+    cfg = load_torsional(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
                                  "drive.rotary_speed_rpm": rpm, "string.elements": n, "sim.initial_state": "rest"})
     res = run_offline(cfg, 60.0)
     assert not res.fault
@@ -219,7 +218,7 @@ def _metrics(inc: int, rpm: float, n: int):
 
 @pytest.mark.parametrize("inc,rpm", [(65, 100.0), (25, 150.0)])
 def test_default_element_count_is_converged(inc, rpm):
-    n = load_config().string.elements
+    n = load_torsional().string.elements
     (v1, t1), (v2, t2) = _metrics(inc, rpm, n), _metrics(inc, rpm, 2 * n)
     assert abs(v1["stuck_fraction"] - v2["stuck_fraction"]) <= 0.05
     assert abs(v1["severity"] - v2["severity"]) <= 0.05
@@ -234,8 +233,8 @@ def test_default_discretisation_is_converged_in_stick_slip():
     default N and 2N give the same regime and stuck fractions and severities within 0.05, and the bit is held
     for a real share of the time (not a creep)."""
     out = []
-    for n in (load_config().string.elements, 2 * load_config().string.elements):
-        cfg = load_config(overrides={"drive.rotary_speed_rpm": 40.0, "string.elements": n,
+    for n in (load_torsional().string.elements, 2 * load_torsional().string.elements):
+        cfg = load_torsional(overrides={"drive.rotary_speed_rpm": 40.0, "string.elements": n,
                                      "sim.initial_state": "rest", "vibration.window_s": 60.0})
         res = run_offline(cfg, 180.0)
         assert not res.fault
@@ -248,7 +247,7 @@ def test_default_discretisation_is_converged_in_stick_slip():
 
 @pytest.mark.parametrize("mode", ["pi", "torque"])
 def test_drive_modes_act_on_the_top_element(mode):
-    cfg = load_config(overrides={"drive.mode": mode, "sim.initial_state": "steady"})
+    cfg = load_torsional(overrides={"drive.mode": mode, "sim.initial_state": "steady"})
     sim = Simulator(cfg)
     if mode == "torque":  # hold the steady surface torque: the string keeps turning at the set speed
         sim.set_commands(top_drive_torque_n_m=sim.snapshot()["surface_torque_n_m"])

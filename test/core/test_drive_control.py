@@ -6,13 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from drill_twin.config_io import load_config
 from drill_twin.core import drive_control as DC
 from drill_twin.core import rotor as R
 from drill_twin.core.errors import ParameterError
 from drill_twin.core.params import Config
 from drill_twin.core.settings import replace_dotted
 from drill_twin.core.simulator import Simulator
+
+from core_helpers import load_torsional
 
 #: A linear torsional string: vertical hole, centred BHA without unbalance, no wall friction, no bit (WOB 0).
 LINEAR = {"well.survey": "", "well.inclination_deg": 0.0, "pipe.torque_loss_n_m": 0.0, "bit.wob_n": 0.0,
@@ -44,7 +45,7 @@ def wave_reflection(cfg: Config, seconds: float = 60.0) -> complex:
 
 
 def test_softspeed_reflects_less_than_the_stiff_drive_at_the_stick_slip_frequency():
-    stiff = load_config(overrides=LINEAR)
+    stiff = load_torsional(overrides=LINEAR)
     soft = replace_dotted(stiff, {"drive.controller": "softspeed"})
     g = DC.controller_gains(soft)
     z, ws, d = g["impedance_n_m_s_rad"], g["omega_s_rad_s"], stiff.drive
@@ -63,12 +64,12 @@ def test_softspeed_reflects_less_than_the_stiff_drive_at_the_stick_slip_frequenc
 
 
 def test_ztorque_absorbs_at_the_stick_slip_frequency():
-    cfg = load_config(overrides={**LINEAR, "drive.controller": "ztorque"})
+    cfg = load_torsional(overrides={**LINEAR, "drive.controller": "ztorque"})
     assert abs(wave_reflection(cfg)) < 0.3
 
 
 def test_digital_pi_respects_its_torque_rate_limit():
-    cfg = load_config(overrides={"well.survey": "", "well.inclination_deg": 0.0, "pipe.torque_loss_n_m": 2000.0,
+    cfg = load_torsional(overrides={"well.survey": "", "well.inclination_deg": 0.0, "pipe.torque_loss_n_m": 2000.0,
                                  "bit.wob_n": 0.0, "sim.initial_state": "rest", "drive.rotary_speed_rpm": 100.0,
                                  "drive.torque_rate_limit_n_m_s": 20000.0})
     sim = Simulator(cfg)
@@ -81,7 +82,7 @@ def test_digital_pi_respects_its_torque_rate_limit():
 
 def run_case(marks_s=(60.0,), **dotted) -> list[dict]:
     """The 65-degree well at 40 rpm / 20 kN from the off_bottom start: the classifier at each mark [s]."""
-    cfg = load_config(overrides={"drive.rotary_speed_rpm": 40.0, "bit.wob_n": 20e3, **dotted})
+    cfg = load_torsional(overrides={"drive.rotary_speed_rpm": 40.0, "bit.wob_n": 20e3, **dotted})
     sim = Simulator(cfg)
     out = []
     for mark in marks_s:
@@ -112,12 +113,12 @@ def test_controller_settings_are_validated():
     with pytest.raises(ParameterError, match="controller.filter_periods"):
         replace_dotted(Config(), {"controller.filter_periods": float("nan")})
     with pytest.raises(ParameterError, match="drive.controller"):  # no speed setpoint to act on
-        load_config(overrides={"drive.mode": "torque", "drive.controller": "softspeed"})
+        load_torsional(overrides={"drive.mode": "torque", "drive.controller": "softspeed"})
 
 
 def test_controller_class_is_the_in_loop_law():
     """The node's Controller and the kernel's hook give the same setpoints for the same measurements."""
-    cfg = load_config(overrides={"drive.controller": "softspeed"})
+    cfg = load_torsional(overrides={"drive.controller": "softspeed"})
     ctrl = DC.Controller(cfg, "softspeed")
     c = DC.pack_control(cfg)
     DC.reset_state(c)
@@ -143,7 +144,7 @@ def test_verdict_names_the_drive():
 
 
 def test_a_controller_switched_on_live_acts_from_the_next_step():
-    sim = Simulator(load_config(overrides={"sim.initial_state": "steady", "drive.rotary_speed_rpm": 40.0}))
+    sim = Simulator(load_torsional(overrides={"sim.initial_state": "steady", "drive.rotary_speed_rpm": 40.0}))
     assert sim.step(500).ok
     sim.update(**{"drive.controller": "softspeed"})
     c = sim.kernel_arrays()[3]

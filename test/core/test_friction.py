@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from drill_twin.config_io import load_config
 from drill_twin.core import distributed as D
 from drill_twin.core import rotor as R
 from drill_twin.core.bit_rock import bit_torque
 from drill_twin.core.simulator import Simulator
+
+from core_helpers import load_torsional
 
 N_EL = 10
 T_Z = 10_000.0  # N m, spread evenly over the elements without a survey
@@ -19,7 +20,7 @@ T_Z = 10_000.0  # N m, spread evenly over the elements without a survey
 
 def _creep_case(model: str, omega: float) -> Simulator:
     """A 10-element string on no survey with a fixed T_z, at rest, the top drive turning slowly at ``omega``."""
-    cfg = load_config(overrides={"well.survey": "", "pipe.torque_loss_n_m": T_Z, "string.elements": N_EL,
+    cfg = load_torsional(overrides={"well.survey": "", "pipe.torque_loss_n_m": T_Z, "string.elements": N_EL,
                                  "string.scheme": "chain",  # the chain's stick band (test_characteristics: nodes)
                                  "sim.initial_state": "rest", "contact.friction_model": model,
                                  "drive.rotary_speed_rpm": omega * 30.0 / math.pi,
@@ -68,7 +69,7 @@ def test_a_stuck_bha_holds_on_the_bit_and_rolls_without_slip_on_the_wall():
     """The BHA at rest on the low side. Below the bit's holding torque (Eq. 14 at the band's edge) its rotation
     and slip stay at zero; above it the wall friction can only hold the slip, whose lateral component the BHA's
     lateral stiffness must carry: the BHA rolls on the wall without slipping (v_r' = 0) until it slips."""
-    cfg = load_config(overrides={"well.survey": "", "pipe.torque_loss_n_m": 0.0, "string.elements": N_EL,
+    cfg = load_torsional(overrides={"well.survey": "", "pipe.torque_loss_n_m": 0.0, "string.elements": N_EL,
                                  "sim.initial_state": "rest", "bha.eccentricity_m": 0.0})
     s, u, p, _ = Simulator(cfg).kernel_arrays()
     ds, o = np.zeros_like(s), np.zeros(R.N_OUT)
@@ -132,7 +133,7 @@ def test_energy_balance_through_stick_and_slip():
     """Drive work = friction + damping dissipation + change of energy over 10 s of stick-slip, to 1e-4 of the
     work. The powers are integrated with the RK4 weights of the very stages the kernel evaluates (a replica of
     integrate.rk4_step, checked against the simulator state by state)."""
-    cfg = load_config(overrides={"string.elements": N_EL_E, "sim.initial_state": "rest", "string.scheme": "chain",
+    cfg = load_torsional(overrides={"string.elements": N_EL_E, "sim.initial_state": "rest", "string.scheme": "chain",
                                  "drive.rotary_speed_rpm": 30.0,
                                  "drive.mode": "speed"})  # the replica's drive work: the ideal drive's
     sim = Simulator(cfg)
@@ -180,7 +181,7 @@ def test_stick_slip_period_against_the_first_torsional_period():
     of the bit speed's oscillation (its spectral peak over 40-100 s) against the string's first torsional period is
     printed for the record (MODEL.md 7.5): field data put the stick-slip period above the natural one; this model's
     is close to it (short stick phases), and the test pins it between 0.8 and 3 natural periods."""
-    cfg = load_config(overrides={"sim.initial_state": "rest", "drive.rotary_speed_rpm": 40.0})
+    cfg = load_torsional(overrides={"sim.initial_state": "rest", "drive.rotary_speed_rpm": 40.0})
     sim = Simulator(cfg)
     t, w = [], []
     for _ in range(10000):  # 100 s in 10-ms samples (the shipped PI drive's start holds the bit from ~60 s on)
@@ -227,7 +228,7 @@ def test_energy_balance_of_the_characteristics_scheme_through_stick_and_slip():
     integrate.advance's step, checked against the simulator state by state)."""
     from drill_twin.core import drive_control as DC
 
-    cfg = load_config(overrides={"string.elements": N_EL_E, "sim.initial_state": "rest",
+    cfg = load_torsional(overrides={"string.elements": N_EL_E, "sim.initial_state": "rest",
                                  "drive.rotary_speed_rpm": 100.0, "drive.mode": "speed"})
     assert cfg.string.scheme == "characteristics"
     sim = Simulator(cfg)

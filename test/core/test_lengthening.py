@@ -10,7 +10,7 @@ from drill_twin.core import axial as AX
 from drill_twin.core import axial_string as AXS
 from drill_twin.core.errors import ParameterError
 from drill_twin.core import rotor as R
-from drill_twin.core.params import Config
+from drill_twin.core.params import TORSIONAL_MODEL, Config
 from drill_twin.core.settings import replace_dotted
 from drill_twin.core.simulator import Simulator
 
@@ -159,4 +159,5 @@ def test_an_offline_run_reports_what_it_drilled():
     assert s["drilled_m"] > 0.1 and s["mean_rop_m_s"] == pytest.approx(s["drilled_m"] / 40.0)
     assert s["drilled_m"] - 0.05 <= s["string_added_m"] <= s["drilled_m"]  # lengthened every 0.05 m
     assert 0.0 <= s["hole_depth_m"] - s["bit_depth_m"] < 0.01 and s["bit_wob_n"] > 0.0  # on bottom, cutting
-    assert "hole_depth_m" not in run_offline(config(**{"string.elements": 20}), 1.0, keep=False).summary()
+    torsional = config(**{**TORSIONAL_MODEL, "string.elements": 20})  # no axial string: no drilling to report
+    assert "hole_depth_m" not in run_offline(torsional, 1.0, keep=False).summary()

@@ -134,10 +134,12 @@ def test_core_imports_without_rclpy():
 def test_the_lumped_model_keeps_the_regularised_law_with_a_clear_error():
     from drill_twin.config_io import load_config
     from drill_twin.core.errors import ParameterError
+    from drill_twin.core.params import TORSIONAL_MODEL
 
+    lumped = {**TORSIONAL_MODEL, "string.model": "lumped"}  # (the lumped model has no axial string either)
     with pytest.raises(ParameterError, match=r"contact.friction_model = 'karnopp'.*'regularised' with string.model"):
-        load_config(overrides={"string.model": "lumped"})
-    cfg = load_config(overrides={"string.model": "lumped", "contact.friction_model": "regularised"})
+        load_config(overrides=lumped)
+    cfg = load_config(overrides={**lumped, "contact.friction_model": "regularised"})
     assert cfg.string.model == "lumped"
 
 

@@ -18,15 +18,20 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from drill_twin.core.params import Config
+from drill_twin.core.params import TABLE1_WOB_N, TORSIONAL_MODEL, Config
 from drill_twin.core.settings import replace_dotted
 
 
 def twin_config(**dotted: Any) -> Config:
     """Config() on a straight hole with a fixed T_z (no torque-drag needed), started from rest, with the ideal speed
     drive (setpoints apply at once: these tests are about the ROS plumbing; the stiff PI default of the rig's top
-    drive takes seconds to reach a new speed, test/core/test_drive_control.py tests it), plus dotted overrides."""
-    base = {"well.survey": "", "pipe.torque_loss_n_m": 5000.0, "sim.initial_state": "rest", "drive.mode": "speed"}
+    drive takes seconds to reach a new speed, test/core/test_drive_control.py tests it), torsional with the WOB
+    imposed at Table 1's 20 kN (params.TORSIONAL_MODEL; the tests of the axial string's topics set hoist.mode, and
+    then the wall friction is the straight hole's, not a fixed T_z), plus dotted overrides."""
+    base = {"well.survey": "", "pipe.torque_loss_n_m": 5000.0, "sim.initial_state": "rest", "drive.mode": "speed",
+            **TORSIONAL_MODEL, "bit.wob_n": TABLE1_WOB_N}
+    if dotted.get("hoist.mode", "wob") != "wob":
+        base["pipe.torque_loss_n_m"] = -1.0
     base.update(dotted)
     return replace_dotted(Config(), base)
 

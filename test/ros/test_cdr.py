@@ -11,7 +11,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
-from drill_twin.core.params import Config
+from drill_twin.core.params import TORSIONAL_MODEL, Config
 from drill_twin.core.settings import replace_dotted
 from drill_twin.core.simulator import Simulator
 from drill_twin.mcap_io import cdr
@@ -21,8 +21,9 @@ from drill_twin.ros import conversions as C
 STAMP = C.stamp_from_ns(1_234_567_890_123)
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 CASES = {
-    "default": {},
-    "lumped": {"string.model": "lumped", "contact.friction_model": "regularised"},
+    "default": {},  # (the axial string on the lines, MODEL.md 9.9)
+    "torsional": dict(TORSIONAL_MODEL),
+    "lumped": {**TORSIONAL_MODEL, "string.model": "lumped", "contact.friction_model": "regularised"},
     "axial": {"string.scheme": "chain", "hoist.mode": "autodriller", "bit.model": "rgd", "bit.wob_n": 60e3,
               "sim.initial_state": "steady"},
 }

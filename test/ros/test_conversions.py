@@ -11,7 +11,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from drill_twin.core import axial_string as AXS
 from drill_twin.core import distributed as D
 from drill_twin.core import rotor as R
-from drill_twin.core.params import Config
+from drill_twin.core.params import TORSIONAL_MODEL, Config
 from drill_twin.core.settings import iter_settings, replace_dotted
 from drill_twin.core.simulator import Simulator, Snapshot
 from drill_twin.ros import conversions as C
@@ -57,7 +57,8 @@ def test_topic_contract():
                                                 "cmd/block_velocity"]
     assert [(t, C.type_name(m)) for t, m in C.axial_topics(twin_config(**{"hoist.mode": "block_velocity"}))] == [("drilling/state", "diagnostic_msgs/msg/DiagnosticArray"),
                   ("string/axial_states", "sensor_msgs/msg/JointState")]
-    assert C.axial_topics(Config()) == ()  # hoist.mode = wob: no axial string, no axial topics
+    assert C.axial_topics(Config()) == C.axial_topics(twin_config(**{"hoist.mode": "block_velocity"}))  # it drills
+    assert C.axial_topics(twin_config()) == ()  # hoist.mode = wob: no axial string, no axial topics
 
 
 def test_axial_messages_map_the_drilling_snapshot(snap):
@@ -68,7 +69,7 @@ def test_axial_messages_map_the_drilling_snapshot(snap):
     sim = Simulator(cfg)
     assert sim.step(200).ok
     ax = sim.snapshot()
-    assert C.axial_messages(snap, Config(), "w", STAMP) == {}
+    assert C.axial_messages(snap, twin_config(), "w", STAMP) == {}
     assert C.joint_states(snap, STAMP).name == ["top_drive", "bit"]
     js = C.joint_states(ax, STAMP)
     assert js.name == ["top_drive", "bit", "hook"] and len(js.position) == len(js.velocity) == len(js.effort) == 3
@@ -285,9 +286,10 @@ def test_checkpoint_carries_the_whole_kernel_state_exactly_and_never_a_nan():
 
     from std_msgs.msg import Float64MultiArray
 
-    cfg = Config()  # the default: the characteristics scheme
+    cfg = Config()  # the default: the characteristics scheme (with the axial string)
     assert C.checkpoint_on(cfg)
-    assert not C.checkpoint_on(replace_dotted(cfg, {"string.scheme": "chain"}))
+    assert C.checkpoint_on(replace_dotted(cfg, TORSIONAL_MODEL))  # the lines alone
+    assert not C.checkpoint_on(replace_dotted(cfg, {"string.scheme": "chain", **TORSIONAL_MODEL}))
     sim = Simulator(cfg)
     assert sim.step(300).ok
     snap = sim.snapshot()

@@ -49,7 +49,7 @@ class FakeClock:
 def test_geometry_comes_from_twin_config():
     geo = geometry_from_config(dump_yaml(Config()))
     assert geo["hole_mm"] == pytest.approx(241.3) and geo["collar_mm"] == pytest.approx(177.8)
-    assert geo["pipe_length_m"] == 5000.0 and geo["max_rpm"] == 300.0 and geo["wob_kn"] == 20.0
+    assert geo["pipe_length_m"] == 5000.0 and geo["max_rpm"] == 300.0 and geo["wob_kn"] == 60.0
     assert geo["window_s"] == 20.0  # the banner says how long a window of the estimators is
     with pytest.raises(ValueError, match="geometry field"):
         geometry_from_config("/**/drill_twin:\n  ros__parameters:\n    bha: {}\n")
@@ -479,7 +479,8 @@ def test_run_with_dashboard_and_the_dashboard_verb_as_processes(tmp_path):
     """`drill-twin run --dashboard 0` (twin and page in one process), then `drill-twin dashboard --read-only` on it."""
     env = subprocess_env(DOMAIN_ID)  # in a namespace of its own, away from the in-process twins
     run = subprocess.Popen([PYTHON, "-m", "drill_twin.cli", "run", "--set", "well.survey=", "--set",
-                            "pipe.torque_loss_n_m=5000", "--namespace", "/proc", "--dashboard", "0"], env=env,
+                            "pipe.torque_loss_n_m=5000", "--set", "hoist.mode=wob", "--set", "bit.model=seed",
+                            "--namespace", "/proc", "--dashboard", "0"], env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     view = None
     try:

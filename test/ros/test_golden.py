@@ -11,6 +11,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 from drill_twin.cli import main  # noqa: E402
 from drill_twin.config_io import load_config  # noqa: E402
+from drill_twin.core.params import TORSIONAL_MODEL  # noqa: E402
 from drill_twin.offline import run_offline  # noqa: E402
 from drill_twin.resimulate import resimulate  # noqa: E402
 from drill_twin.ros.offline_log import ContractLogWriter  # noqa: E402
@@ -46,8 +47,9 @@ def test_a_distributed_log_from_before_the_true_stick_resimulates_exactly():
 
 
 def test_resimulate_detects_a_changed_model(tmp_path, capsys):
-    recorded = load_config(overrides={"well.survey": "", "pipe.torque_loss_n_m": 5000.0})
-    claimed = load_config(overrides={"well.survey": "", "pipe.torque_loss_n_m": 5100.0})
+    torsional = {"well.survey": "", **TORSIONAL_MODEL}  # (a fixed T_z is the torsional string's)
+    recorded = load_config(overrides={**torsional, "pipe.torque_loss_n_m": 5000.0})
+    claimed = load_config(overrides={**torsional, "pipe.torque_loss_n_m": 5100.0})
     path = tmp_path / "tampered.mcap"
     sink = ContractLogWriter(path, claimed)  # the log says 5.1 kN*m, the data were made with 5.0 kN*m
     run_offline(recorded, 3.0, sink=sink)

@@ -25,6 +25,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from drill_twin.cli import main  # noqa: E402
+from drill_twin.core.params import TORSIONAL_MODEL  # noqa: E402
 from drill_twin.resimulate import LIVE_TOLERANCE, resimulate  # noqa: E402
 from drill_twin.ros import conversions as C  # noqa: E402
 from drill_twin.ros.recorder_node import RecorderNode  # noqa: E402
@@ -35,7 +36,7 @@ DOMAIN_ID = 60 + os.getpid() % 40  # 60..99: per process
 DRILL_TWIN = Path(sys.executable).parent / "drill-twin"
 #: The distributed string (the default) with slew limits: ramps in every slot after a setpoint change.
 RAMPED = {"drive.rotary_speed_rpm": 60.0, "pipe.torque_loss_n_m": 2000.0, "drive.speed_slew_rpm_s": 40.0,
-          "drive.wob_slew_n_s": 20000.0, "string.elements": 20}
+          "drive.wob_slew_n_s": 20000.0, "string.elements": 20, **TORSIONAL_MODEL}  # (a fixed T_z: torsional)
 
 
 @pytest.fixture(scope="module")
@@ -219,7 +220,7 @@ def test_a_live_log_of_the_axial_string_resimulates_exactly_from_its_checkpoints
     scheme's waves: the other tests of this module)."""
     ns, path = "/axial", tmp_path / "axial.mcap"
     cfg = twin_config(**{"hoist.mode": "block_velocity", "bit.model": "rgd", "bit.wob_n": 0.0, "string.scheme": "chain",
-                         "string.elements": 20, "pipe.torque_loss_n_m": 2000.0, "sim.initial_state": "off_bottom",
+                         "string.elements": 20, "pipe.torque_loss_n_m": -1.0, "sim.initial_state": "off_bottom",
                          "hoist.off_bottom_clearance_m": 5.0, "sim.spinup_s": 1.0, "sim.off_bottom_s": 0.5,
                          "sim.wob_ramp_s": 0.5, "drive.rotary_speed_rpm": 60.0})  # turning off bottom
     sim = ros.add(SimNode(cfg, context=ros.context, namespace=ns))

@@ -17,8 +17,10 @@ from drill_twin.config_io import load_config  # noqa: E402
 from drill_twin.mcap_io import read_drill_twin_metadata  # noqa: E402
 from drill_twin.resimulate import resimulate  # noqa: E402
 
+#: The torsional twin (the WOB imposed, a fixed T_z): the contract of the torsional topics (the drilling ones:
+#: test_drilling_topics.py)
 SETS = ["--set", "well.survey=", "--set", "pipe.torque_loss_n_m=12000", "--set", "drive.rotary_speed_rpm=90",
-        "--set", "sim.initial_state=rest"]
+        "--set", "sim.initial_state=rest", "--set", "hoist.mode=wob", "--set", "bit.model=seed"]
 CONTRACT = {"/bha/lateral_position", "/bha/velocity", "/bit/angular_velocity", "/contact/wrench",
             "/drive/joint_states", "/vibration/state", "/string/joint_states", "/twin/config"}
 

@@ -23,6 +23,7 @@ from std_srvs.srv import SetBool  # noqa: E402
 
 from drill_twin.config_io import load_config  # noqa: E402
 from drill_twin.core.errors import ParameterError  # noqa: E402
+from drill_twin.core.params import TORSIONAL_MODEL  # noqa: E402
 from drill_twin.core.settings import replace_dotted  # noqa: E402
 from drill_twin.core.simulator import Simulator  # noqa: E402
 from drill_twin.ros import conversions as C  # noqa: E402
@@ -34,8 +35,9 @@ from ros_helpers import Collector, RosHarness, wait_until  # noqa: E402
 
 #: The shipped 65-degree well at 40 rpm / 20 kN with a shorter start (drilling from 12 s on), so that a bounded run
 #: in real time shows the controller curing the stick-slip the start sets up.
-CASE = {"drive.rotary_speed_rpm": 40.0, "bit.wob_n": 20e3, "sim.spinup_s": 5.0, "sim.off_bottom_s": 2.0,
-        "sim.wob_ramp_s": 5.0}
+#: The torsional twin's stick-slip at 40 rpm (the WOB imposed, Eq. 14: RESULTS.md's mitigation tables)
+CASE = {**TORSIONAL_MODEL, "drive.rotary_speed_rpm": 40.0, "bit.wob_n": 20e3, "sim.spinup_s": 5.0,
+        "sim.off_bottom_s": 2.0, "sim.wob_ramp_s": 5.0}
 TWIN_S = 160.0  # twin seconds of the closed-loop run: soft-speed settles in 1.5-2.5 min (RESULTS.md)
 DRILLING_S = 12.0  # the end of CASE's start: the in-loop controller is switched on then
 RTF = 1.0  # real time, as on a rig: at twice real time a loaded clean-clone run (L11) starved the twin's loop
