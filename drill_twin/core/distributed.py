@@ -481,6 +481,30 @@ def wave_node(wf, w_prev, tf, c, p, z):
 
 
 @njit(inline="always")
+def node_fluid_slope(x, fl, c, newtonian, p):
+    """d|fluid|/dw [N m s/rad] of a node's element at ``x`` >= 0 [rad/s], where its mud torque is ``fl``: c for a
+    Newtonian mud, else a forward difference of the rheology's."""
+    if newtonian:
+        return c
+    eps = 1e-9 * (1.0 + x)
+    return (abs(element_fluid(x + eps, c, p)) - fl) / eps
+
+
+@njit(inline="always")
+def bracketed_newton(x, h, dh, lo, hi):
+    """(next x, lo, hi) for the root of a decreasing balance h inside the bracket (lo, hi): the bracket narrowed by
+    the sign of h at ``x``, then Newton's step with the slope ``dh``, or bisection where that leaves the bracket."""
+    if h > 0.0:
+        lo = x
+    else:
+        hi = x
+    xn = x - h / dh if dh < 0.0 else 0.5 * (lo + hi)
+    if not (lo < xn < hi):
+        xn = 0.5 * (lo + hi)
+    return xn, lo, hi
+
+
+@njit(inline="always")
 def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
     """:func:`wave_node` with its per-string constants given (wave_step computes them once per step): ``z2`` = 2 Z,
     ``rho_s`` the static/dynamic ratio, ``g`` = r_tj / v_w [s/rad], ``edge`` = |the mud's torque at the stick band's
@@ -503,19 +527,8 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
         h = z2 * (a - x) - fl - tf * (1.0 + (rho_s - 1.0) * e)
         if abs(h) <= tol:  # the friction below is then the one at this x, with its exponential
             break
-        if h > 0.0:
-            lo = x
-        else:
-            hi = x
-        if newtonian:
-            dfl = c
-        else:
-            eps = 1e-9 * (1.0 + x)
-            dfl = (abs(element_fluid(x + eps, c, p)) - fl) / eps
-        dh = -z2 - dfl + tf * (rho_s - 1.0) * g * e
-        xn = x - h / dh if dh < 0.0 else 0.5 * (lo + hi)
-        if not (lo < xn < hi):
-            xn = 0.5 * (lo + hi)
+        xn, lo, hi = bracketed_newton(x, h, -z2 - node_fluid_slope(x, fl, c, newtonian, p)
+                                      + tf * (rho_s - 1.0) * g * e, lo, hi)
         if xn == x:  # the bracket has closed to rounding
             break
         x = xn
@@ -569,19 +582,8 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, ne
         h = z2 * (a - x) - fl - fr
         if abs(h) <= tol:
             break
-        if h > 0.0:
-            lo = x
-        else:
-            hi = x
-        if newtonian:
-            dfl = c
-        else:
-            eps = 1e-9 * (1.0 + x)
-            dfl = (abs(element_fluid(x + eps, c, p)) - fl) / eps
-        dh = -z2 - dfl - tf * rtj * (dsl * dirn * dirn + sl * cross)
-        xn = x - h / dh if dh < 0.0 else 0.5 * (lo + hi)
-        if not (lo < xn < hi):
-            xn = 0.5 * (lo + hi)
+        xn, lo, hi = bracketed_newton(x, h, -z2 - node_fluid_slope(x, fl, c, newtonian, p)
+                                      - tf * rtj * (dsl * dirn * dirn + sl * cross), lo, hi)
         if xn == x:
             break
         x = xn

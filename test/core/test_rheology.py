@@ -11,6 +11,7 @@ from drill_twin.config_io import load_config
 from drill_twin.core import rheology as H
 from drill_twin.core.errors import ParameterError
 from drill_twin.core.muds import MUD_PRESETS, mud_settings
+from drill_twin.core.params import TORSIONAL_MODEL
 from drill_twin.core.simulator import Simulator
 from drill_twin.core.units import CP_PA_S, LBF_100FT2_PA, PPG_KG_M3, to_si
 
@@ -103,7 +104,7 @@ def test_presets_load_and_run(name):
 def test_steady_surface_torque_carries_the_bingham_mud_along_pipe_and_collars():
     """Steady rotation, no pipe friction, no WOB: the surface torque is the Reiner-Riwlin torque of the mud on the
     5000 m of pipe and the 20 m of collars plus the wall's friction torque."""
-    cfg = load_config(overrides={"sim.initial_state": "steady", "drive.rotary_speed_rpm": 30.0,
+    cfg = load_config(overrides={**TORSIONAL_MODEL, "sim.initial_state": "steady", "drive.rotary_speed_rpm": 30.0,
                                  "string.elements": 20, "well.survey": "", "pipe.torque_loss_n_m": 0.0,
                                  "bit.wob_n": 0.0, **mud_settings("wbm_light")})
     snap = Simulator(cfg).snapshot()
