@@ -579,7 +579,6 @@ class Simulator:
         if self._ax is not None:  # the depth reference stays (depths run on); the ROP window starts afresh
             self._depth_hist = [(self.t_s, self._deep_z())]
 
-
     def _whole_state(self, state: np.ndarray, axial: np.ndarray | None) -> np.ndarray:
         """set_state's whole kernel state from ``state`` (9 + 2N, or whole) and ``axial``: the string rebuilt first
         for the length a given axial block says it has (axial.AX_TAIL_NAMES; the characteristics scheme's cells
