@@ -208,6 +208,38 @@ def hook_load(s, p, sa, pa, n):
     return p[pa + AP_KTOP] * (s[sa] - s[sa + 2 * n + AS_ZBLK])
 
 
+@njit(inline="always")
+def element_load(s, p, sa, am, n, i, ta_above):
+    """(tension [N] of the spring below element ``i``, the axial force [N] of its springs and its weight along the
+    hole, its dynamic wall friction mu_i N_i [N] from its mean tension, normal_force) with the tension of the spring
+    above it ``ta_above`` [N]; ``am`` = the element arrays' start in the parameters (module docstring)."""
+    ak, ac = am + n, am + 3 * n + 1
+    below = s[sa + i + 1] if i < n - 1 else s[sa + 2 * n + AS_ZB]
+    ta_below = p[ak + i + 1] * (below - s[sa + i])
+    f_ext = ta_below - ta_above + p[am + 2 * n + 1 + i]
+    cap_f = p[ac + 4 * n + i] * normal_force(0.5 * (ta_above + ta_below), p[ac + n + i], p[ac + 2 * n + i],
+                                             p[ac + 3 * n + i])
+    return ta_below, f_ext, cap_f
+
+
+@njit(inline="always")
+def bit_and_block_rows(s, p, sa, ss, pa, n, phi, ds, band, tau, karnopp):
+    """The BHA's and the block's axial rows into ``ds``, the held scalars (block velocity, autodriller integral, the
+    sweep) at zero rate, with the bit's force of the depth of cut at the bit's angle ``phi`` [rad] (bit_axial).
+    Returns (WOB [N], its cutting part W_c [N], the depth of cut per revolution [m])."""
+    b = sa + 2 * n
+    zb, vb = s[b + AS_ZB], s[b + AS_VB]
+    t_bha_ax = p[pa + N_AX_SCALAR_PARAM + 2 * n] * (zb - s[sa + n - 1])  # tension of the spring above the BHA
+    wc, wf, doc, _ = bit_axial(s, p, sa, ss, pa, n, t_bha_ax, phi, band, tau, karnopp)
+    wob = wc + wf
+    ds[b + AS_ZB] = vb
+    ds[b + AS_VB] = (-t_bha_ax + p[pa + AP_GB] - p[pa + AP_CB] * vb - wob) / p[pa + AP_MB]
+    ds[b + AS_ZBLK] = s[b + AS_VBLK]
+    for k in range(AS_VBLK, N_AX_SCALAR_STATE):
+        ds[b + k] = 0.0
+    return wob, wc, doc
+
+
 @njit
 def hoist_control(s, u_wob, u_blockv, p, sa, pa, n, h):
     """The drawworks between steps: set the block velocity held over the next period ``h`` [s]. ``autodriller``:
@@ -262,5 +294,5 @@ def sweep(s, p, sa, ss, pa, n, phi_new):
 
 
 __all__ = ["AP_BITM", "bit_radius_m", "rgd_constants", "AS_DEEP", "AS_VB", "AS_ZB", "AS_ZBLK", "BIT_MODELS", "BIT_RGD", "BIT_SEED", "HOIST_MODES",
-           "HOIST_WOB", "bit_axial", "hoist_control", "hook_load", "layout", "normal_force", "param_size", "resist2", "state_size",
+           "HOIST_WOB", "bit_and_block_rows", "bit_axial", "element_load", "hoist_control", "hook_load", "layout", "normal_force", "param_size", "resist2", "state_size",
            "surface_at", "sweep"]

@@ -171,37 +171,26 @@ def rhs_axial(s, u, p, ds, o, fr, want_fr):
     b = sa + 2 * n
     ss = b + AX.N_AX_SCALAR_STATE
     am = pa + AX.N_AX_SCALAR_PARAM
-    ak, ag, ac = am + n, am + 2 * n + 1, am + 3 * n + 1
-    odd, odq, oqq, omu = ac + n, ac + 2 * n, ac + 3 * n, ac + 4 * n
+    ac = am + 3 * n + 1
     karnopp = int(p[R.P_FMODEL]) == KARNOPP
     band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
     band_w = band / rtj  # the stick band's edge as a speed of rotation [rad/s]
-    zb, vb = s[b + AX.AS_ZB], s[b + AX.AS_VB]
-    t_bha_ax = p[ak + n] * (zb - s[sa + n - 1])  # tension of the spring above the BHA
-    wc, wf, doc, _ = AX.bit_axial(s, p, sa, ss, pa, n, t_bha_ax, s[R.S_PHI], band, tau, karnopp)
-    wob = wc + wf
+    wob, wc, doc = AX.bit_and_block_rows(s, p, sa, ss, pa, n, s[R.S_PHI], ds, band, tau, karnopp)
     R.bha_rhs(s, u, p, p[ok + n] * (s[th0 + n - 1] - s[R.S_PHI]), 0.0, ds, o, wob, wc)
-    ds[b + AX.AS_ZB] = vb
-    ds[b + AX.AS_VB] = (-t_bha_ax + p[pa + AX.AP_GB] - p[pa + AX.AP_CB] * vb - wob) / p[pa + AX.AP_MB]
-    ds[b + AX.AS_ZBLK] = s[b + AX.AS_VBLK]
-    for k in range(AX.AS_VBLK, AX.N_AX_SCALAR_STATE):
-        ds[b + k] = 0.0
     for k in range(2 * ncell + AX.N_AX_TAIL):
         ds[ss + k] = 0.0
     t_top = p[ok] * (s[R.S_TD] - s[th0])
     t_above = t_top
-    hook = p[ak] * (s[sa] - s[b + AX.AS_ZBLK])
+    hook = AX.hook_load(s, p, sa, pa, n)
     ta_above = hook
     friction = 0.0
     for i in range(n):
         below = s[th0 + i + 1] if i < n - 1 else s[R.S_PHI]
         t_below = p[ok + i + 1] * (s[th0 + i] - below)
-        ta_below = p[ak + i + 1] * ((s[sa + i + 1] if i < n - 1 else zb) - s[sa + i])
+        ta_below, f_ext, cap_f = AX.element_load(s, p, sa, am, n, i, ta_above)
         w, va, c = s[w0 + i], s[sa + n + i], p[oc + i]
         m_ext = t_above - t_below
-        f_ext = ta_below - ta_above + p[ag + i]
         fl_edge = abs(element_fluid(band_w, c, p)) if karnopp else 0.0
-        cap_f = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i])
         rt, ra, ft, _ = AX.resist2(w, va, m_ext, f_ext, p[oj + i], p[am + i], cap_f, element_fluid(w, c, p),
                                    fl_edge, p[ac + i], rtj, karnopp, band, tau, rho_s, vwp, vwp)
         ds[th0 + i] = w
@@ -639,26 +628,15 @@ def rhs_wave_axial(s, u, p, ds, o):
     b = sa + 2 * n
     ss = b + AX.N_AX_SCALAR_STATE
     am = pa + AX.N_AX_SCALAR_PARAM
-    ak, ag, ac = am + n, am + 2 * n + 1, am + 3 * n + 1
-    odd, odq, oqq, omu = ac + n, ac + 2 * n, ac + 3 * n, ac + 4 * n
+    ac = am + 3 * n + 1
     band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
-    zb, vb = s[b + AX.AS_ZB], s[b + AX.AS_VB]
-    t_bha_ax = p[ak + n] * (zb - s[sa + n - 1])
-    wc, wf, doc, _ = AX.bit_axial(s, p, sa, ss, pa, n, t_bha_ax, s[R.S_PHI], band, tau, True)
-    wob = wc + wf
+    wob, wc, doc = AX.bit_and_block_rows(s, p, sa, ss, pa, n, s[R.S_PHI], ds, band, tau, True)
     R.bha_rhs(s, u, p, z * (2.0 * s[sw + WS_ADN] - s[R.S_W]), 0.0, ds, o, wob, wc)
-    ds[b + AX.AS_ZB] = vb
-    ds[b + AX.AS_VB] = (-t_bha_ax + p[pa + AX.AP_GB] - p[pa + AX.AP_CB] * vb - wob) / p[pa + AX.AP_MB]
-    ds[b + AX.AS_ZBLK] = s[b + AX.AS_VBLK]
-    for k in range(AX.AS_VBLK, AX.N_AX_SCALAR_STATE):
-        ds[b + k] = 0.0
-    hook = p[ak] * (s[sa] - s[b + AX.AS_ZBLK])
+    hook = AX.hook_load(s, p, sa, pa, n)
     ta_above = hook
     for i in range(n):
-        ta_below = p[ak + i + 1] * ((s[sa + i + 1] if i < n - 1 else zb) - s[sa + i])
+        ta_below, f_ext, cap_f = AX.element_load(s, p, sa, am, n, i, ta_above)
         va = s[sa + n + i]
-        f_ext = ta_below - ta_above + p[ag + i]
-        cap_f = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i])
         ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap_f, p[ac + i], rtj, band,
                                tau, rho_s, vwp)
         ds[sa + i] = va
@@ -724,9 +702,8 @@ def wave_step(s, p, dt, ad, au, slot):
     pa = int(p[R.P_AX])
     sa = axial_start(p)
     am = pa + AX.N_AX_SCALAR_PARAM
-    ak, ag, ac = am + n, am + 2 * n + 1, am + 3 * n + 1
-    odd, odq, oqq, omu = ac + n, ac + 2 * n, ac + 3 * n, ac + 4 * n
-    ta_above = p[ak] * (s[sa] - s[sa + 2 * n + AX.AS_ZBLK]) if pa != 0 else 0.0  # the hook's tension
+    ac = am + 3 * n + 1
+    ta_above = AX.hook_load(s, p, sa, pa, n) if pa != 0 else 0.0  # the hook's tension
     s[d0 + slot[0]] = s[R.S_WTD] - au[0]
     s[u0 + slot[n]] = s[R.S_W] - ad[n]
     s[sw + WS_FR + n] = z * (s[R.S_WTD] - 2.0 * au[0])
@@ -736,15 +713,13 @@ def wave_step(s, p, dt, ad, au, slot):
         c = p[oc + i]
         edge = abs(element_fluid(band_w, c, p))
         if pa != 0:  # the axial string: the node's friction against its resultant sliding velocity (MODEL.md 9.9)
-            below = s[sa + i + 1] if i < n - 1 else s[sa + 2 * n + AX.AS_ZB]
-            ta_below = p[ak + i + 1] * (below - s[sa + i])
+            ta_below, f_ext, cap_f = AX.element_load(s, p, sa, am, n, i, ta_above)
             va = s[sa + n + i]
-            cap_f = p[omu + i] * AX.normal_force(0.5 * (ta_above + ta_below), p[odd + i], p[odq + i], p[oqq + i])
             wf = ad[i] + au[i + 1]
             cap_t = -1.0  # sliding axially (or loaded beyond the whole static capacity): the node is not held
             if abs(va) < band and abs(z2 * wf) <= rtj * rho_s * cap_f + edge:  # held axially: the torsion may
                 # take what the axial hold leaves of rho_s mu N
-                fa_req = ta_below - ta_above + p[ag + i] - p[ac + i] * va + p[am + i] * va / tau
+                fa_req = f_ext - p[ac + i] * va + p[am + i] * va / tau
                 cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))
             w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p)
             ta_above = ta_below

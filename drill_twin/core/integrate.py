@@ -22,6 +22,15 @@ STATUS_OK = 0
 STATUS_NONFINITE = 1
 
 
+@njit(inline="always")
+def _stage(tmp, s, k, h, n, a0, a1):
+    """tmp = s + h k over the first ``n`` entries and [``a0``, ``a1``) (an RK4 stage's state)."""
+    for i in range(n):
+        tmp[i] = s[i] + h * k[i]
+    for i in range(a0, a1):
+        tmp[i] = s[i] + h * k[i]
+
+
 @njit
 def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, a0=0, a1=0):
     """Advance the first ``n`` entries of ``s`` and those in [``a0``, ``a1``) in place by one RK4 step of ``dt``
@@ -33,20 +42,11 @@ def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, a0=0, a1=0):
     if int(p[P_MODE]) == MODE_SPEED:
         s[S_WTD] = u[U_SPEED]  # the kinematic drive turns at the commanded speed
     rhs(s, u, p, k1, o)
-    for i in range(n):
-        tmp[i] = s[i] + 0.5 * dt * k1[i]
-    for i in range(a0, a1):
-        tmp[i] = s[i] + 0.5 * dt * k1[i]
+    _stage(tmp, s, k1, 0.5 * dt, n, a0, a1)
     rhs(tmp, u, p, k2, o2)
-    for i in range(n):
-        tmp[i] = s[i] + 0.5 * dt * k2[i]
-    for i in range(a0, a1):
-        tmp[i] = s[i] + 0.5 * dt * k2[i]
+    _stage(tmp, s, k2, 0.5 * dt, n, a0, a1)
     rhs(tmp, u, p, k3, o2)
-    for i in range(n):
-        tmp[i] = s[i] + dt * k3[i]
-    for i in range(a0, a1):
-        tmp[i] = s[i] + dt * k3[i]
+    _stage(tmp, s, k3, dt, n, a0, a1)
     rhs(tmp, u, p, k4, o2)
     h6 = dt / 6.0
     for i in range(n):
@@ -126,8 +126,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
         for i in range(n_head):
             prev[i] = s[i]
         if a1:
-            for i in range(a0, n_state):
-                prev[i] = s[i]
+            prev[a0:] = s[a0:]
         cprev[:] = c
         drive_inputs(s, u, p, c, dt, ue, True)
         if pa != 0:  # the drawworks' digital control, held over the step like the drive's
@@ -137,8 +136,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
             for i in range(sw if a1 == 0 else N_STATE, n_held):
                 tmp[i] = s[i]
             if a1:
-                for i in range(a1, n_state):
-                    tmp[i] = s[i]
+                tmp[a1:] = s[a1:]
         rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk, a0, a1)
         if waves:
             wave_step(s, p, dt, ad, au, slot)
@@ -151,8 +149,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
             for i in range(n_head):
                 s[i] = prev[i]
             if a1:
-                for i in range(a0, n_state):
-                    s[i] = prev[i]
+                s[a0:] = prev[a0:]
             c[:] = cprev
             outputs_at(s, u, p, c, dt, o)
             return STATUS_NONFINITE, k

@@ -19,9 +19,6 @@ from .follower import Estimate, RigFollower
 from .settings import FollowSettings
 from .synthetic import RPM, Truth, rig_samples, twin_truth
 
-#: The validation's rig: the torsional twin with the WOB imposed (FOLLOW.md 6: the cases of issue 20 were set and
-#: measured on it; the follower's members are torsional whatever the twin's default, ensemble.model_config).
-TORSIONAL_BASE = replace_dotted(Config(), TORSIONAL_MODEL)
 HIDDEN_MUD = {"well.mud_density_kg_m3": 1380.0, "well.mud_viscosity_pa_s": 0.26}  # the model keeps 1296 / 0.2
 
 
@@ -40,11 +37,20 @@ class Case:
                 "well.inclination_deg": self.inclination_deg, **survey}
 
     def truth_config(self, base: Config | None = None) -> Config:
-        return replace_dotted(base or TORSIONAL_BASE, {**self.operating(), "pipe.friction_cased": self.friction,
-                                                       "pipe.friction_open_hole": self.friction, **HIDDEN_MUD})
+        return _on(base, {**self.operating(), "pipe.friction_cased": self.friction,
+                          "pipe.friction_open_hole": self.friction, **HIDDEN_MUD})
 
     def model_config(self, base: Config | None = None) -> Config:
-        return replace_dotted(base or TORSIONAL_BASE, self.operating())
+        return _on(base, self.operating())
+
+
+def _on(base: Config | None, dotted: dict) -> Config:
+    """``dotted`` applied to ``base``, or to the torsional twin with the WOB imposed (params.TORSIONAL_MODEL): the
+    validation's rigs are (FOLLOW.md 6: the cases of issue 20 were set and measured on it; the follower's members
+    are torsional whatever the twin's default, ensemble.model_config)."""
+    if base is None:
+        return replace_dotted(Config(), {**TORSIONAL_MODEL, **dotted})
+    return replace_dotted(base, dotted)
 
 
 @dataclass(frozen=True)
