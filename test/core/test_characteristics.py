@@ -64,7 +64,7 @@ def test_a_node_holds_at_exactly_zero_below_its_static_limit_and_breaks_away_in_
 
 def test_stick_slip_holds_pipe_nodes_at_exactly_zero():
     cfg = load_torsional(overrides={**WAVES, "well.survey": "build_hold_65", "well.inclination_deg": 65.0,
-                                 "drive.rotary_speed_rpm": 40.0, "sim.initial_state": "rest"})
+                                    "drive.rotary_speed_rpm": 40.0, "sim.initial_state": "rest"})
     sim = Simulator(cfg)
     zero = 0
     for _ in range(300):  # 30 s in 0.1-s samples
@@ -111,7 +111,7 @@ def test_stick_slip_without_the_pipes_weakening_leaves_a_smooth_profile():
     the start has passed. The roughness of the shipped case (1.3-1.9) comes with the pipe's velocity weakening,
     a negative damping at every wavelength, not from a mode of the scheme."""
     cfg = load_torsional(overrides={"drive.rotary_speed_rpm": 40.0, "sim.initial_state": "rest",
-                                 "pipe.static_friction_ratio": 1.0})
+                                    "pipe.static_friction_ratio": 1.0})
     assert cfg.string.scheme == "characteristics"
     sim = Simulator(cfg)
     ratios = []
@@ -125,31 +125,33 @@ def test_stick_slip_without_the_pipes_weakening_leaves_a_smooth_profile():
 
 def test_the_batch_engine_runs_the_same_kernel():
     cfgs = [load_torsional(overrides={**WAVES, "well.survey": "build_hold_65", "drive.rotary_speed_rpm": rpm,
-                                   "sim.initial_state": "rest"}) for rpm in (40.0, 90.0)]
-    res = run_batch(cfgs, 3.0, steps_per_call=700)
+                                      "sim.initial_state": "rest"}) for rpm in (40.0, 90.0)]
+    _batch_as_simulators(cfgs, 3.0)
+
+
+def _batch_as_simulators(cfgs, seconds: float):
+    """Run ``cfgs`` ``seconds`` in one batch and each in its own Simulator; assert every row ends on its Simulator's
+    whole kernel state, bit for bit. Returns (the batch result, the Simulators)."""
+    res = run_batch(cfgs, seconds, steps_per_call=700)
     assert (res.status == 0).all()
+    sims = []
     for i, cfg in enumerate(cfgs):
         sim = Simulator(cfg)
-        sim.step(3000)
-        ref = sim.snapshot().state
+        sim.step(int(round(seconds / cfg.sim.dt_s)))
+        ref = sim.kernel_arrays()[0]
         np.testing.assert_array_equal(res.states[i, :ref.shape[0]], ref)
+        sims.append(sim)
+    return res, sims
 
 
 def test_the_batch_engine_runs_the_axial_string_on_the_lines_as_the_simulator():
     """The axial string on the characteristics scheme (MODEL.md 9.9) in the batch engine: each row, drilling with
     the autodriller at its own WOB, ends where its Simulator does, bit for bit (the axial block after the cells)."""
     cfgs = [load_torsional(overrides={**WAVES, "well.survey": "build_hold_65", "drive.rotary_speed_rpm": 120.0,
-                                   "sim.initial_state": "steady", "hoist.mode": "autodriller", "bit.model": "rgd",
-                                   "bit.wob_n": wob}) for wob in (40e3, 80e3)]
-    res = run_batch(cfgs, 2.0, steps_per_call=700)
-    assert (res.status == 0).all()
-    ends = []
-    for i, cfg in enumerate(cfgs):
-        sim = Simulator(cfg)
-        sim.step(2000)
-        ref = sim.kernel_arrays()[0]
-        np.testing.assert_array_equal(res.states[i, :ref.shape[0]], ref)
-        ends.append(sim.snapshot().outputs[R.O_HOOK])
+                                      "sim.initial_state": "steady", "hoist.mode": "autodriller", "bit.model": "rgd",
+                                      "bit.wob_n": wob}) for wob in (40e3, 80e3)]
+    _, sims = _batch_as_simulators(cfgs, 2.0)
+    ends = [sim.snapshot().outputs[R.O_HOOK] for sim in sims]
     assert ends[0] > ends[1] + 20e3  # the autodriller set each row's own WOB off the hook
 
 
@@ -157,18 +159,12 @@ def test_the_batch_engine_pads_a_shorter_string_and_runs_it_as_the_simulator():
     """Scenarios of different pipe lengths in one batch (a Fig. 10(a) map): the shorter string's cells are fewer,
     its row is zero-padded, and each row ends where its own Simulator does, bit for bit."""
     cfgs = [load_torsional(overrides={**WAVES, "well.survey": "auto", "pipe.length_m": length,
-                                   "drive.rotary_speed_rpm": 60.0, "sim.initial_state": "rest"})
+                                      "drive.rotary_speed_rpm": 60.0, "sim.initial_state": "rest"})
             for length in (3000.0, 5000.0)]
-    res = run_batch(cfgs, 2.0, steps_per_call=700)
-    assert (res.status == 0).all()
-    sizes = []
-    for i, cfg in enumerate(cfgs):
-        sim = Simulator(cfg)
-        sim.step(2000)
-        ref = sim.kernel_arrays()[0]
-        sizes.append(ref.shape[0])
-        np.testing.assert_array_equal(res.states[i, :ref.shape[0]], ref)
-        assert not res.states[i, ref.shape[0]:].any()
+    res, sims = _batch_as_simulators(cfgs, 2.0)
+    sizes = [sim.kernel_arrays()[0].shape[0] for sim in sims]
+    for i, size in enumerate(sizes):
+        assert not res.states[i, size:].any()
     assert sizes[0] < sizes[1] == res.states.shape[1]
 
 

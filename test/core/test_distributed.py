@@ -114,7 +114,7 @@ def test_torque_step_reaches_the_bha_after_the_wave_travel_time():
 
 def test_steady_rotation_torque_balance():
     cfg = load_torsional(overrides={"well.survey": "build_hold_65", "bha.eccentricity_m": 0.0,
-                                 "sim.initial_state": "steady"})
+                                    "sim.initial_state": "steady"})
     sim = Simulator(cfg)
     assert sim.step(5000).ok  # 5 s of steady rotation
     snap = sim.snapshot()
@@ -182,7 +182,7 @@ def test_exact_couette_damping():
 
 def test_off_bottom_start_follows_the_rig_procedure():
     cfg = load_torsional(overrides={"sim.initial_state": "off_bottom", "sim.spinup_s": 4.0, "sim.off_bottom_s": 2.0,
-                                 "sim.wob_ramp_s": 4.0, "sim.duration_s": 20.0})
+                                    "sim.wob_ramp_s": 4.0, "sim.duration_s": 20.0})
     sim = Simulator(cfg)
     speed, wob = cfg.drive.rotary_speed_rpm * math.pi / 30, cfg.bit.wob_n
     seen = []
@@ -209,7 +209,7 @@ def test_lumped_model_is_the_seed_model_unchanged():
 
 def _metrics(inc: int, rpm: float, n: int):
     cfg = load_torsional(overrides={"well.survey": WELLS[inc], "well.inclination_deg": float(inc),
-                                 "drive.rotary_speed_rpm": rpm, "string.elements": n, "sim.initial_state": "rest"})
+                                    "drive.rotary_speed_rpm": rpm, "string.elements": n, "sim.initial_state": "rest"})
     res = run_offline(cfg, 60.0)
     assert not res.fault
     last = res.t > 40.0
@@ -235,7 +235,7 @@ def test_default_discretisation_is_converged_in_stick_slip():
     out = []
     for n in (load_torsional().string.elements, 2 * load_torsional().string.elements):
         cfg = load_torsional(overrides={"drive.rotary_speed_rpm": 40.0, "string.elements": n,
-                                     "sim.initial_state": "rest", "vibration.window_s": 60.0})
+                                        "sim.initial_state": "rest", "vibration.window_s": 60.0})
         res = run_offline(cfg, 180.0)
         assert not res.fault
         out.append(res.vibration)

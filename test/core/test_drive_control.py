@@ -70,8 +70,8 @@ def test_ztorque_absorbs_at_the_stick_slip_frequency():
 
 def test_digital_pi_respects_its_torque_rate_limit():
     cfg = load_torsional(overrides={"well.survey": "", "well.inclination_deg": 0.0, "pipe.torque_loss_n_m": 2000.0,
-                                 "bit.wob_n": 0.0, "sim.initial_state": "rest", "drive.rotary_speed_rpm": 100.0,
-                                 "drive.torque_rate_limit_n_m_s": 20000.0})
+                                    "bit.wob_n": 0.0, "sim.initial_state": "rest", "drive.rotary_speed_rpm": 100.0,
+                                    "drive.torque_rate_limit_n_m_s": 20000.0})
     sim = Simulator(cfg)
     _, _, outs = sim.record(5000, every=1)  # a step of the setpoint from rest: the P kick is slewed
     dtm = np.diff(outs[:, R.O_TMOTOR]) / cfg.sim.dt_s

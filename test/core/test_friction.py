@@ -21,10 +21,10 @@ T_Z = 10_000.0  # N m, spread evenly over the elements without a survey
 def _creep_case(model: str, omega: float) -> Simulator:
     """A 10-element string on no survey with a fixed T_z, at rest, the top drive turning slowly at ``omega``."""
     cfg = load_torsional(overrides={"well.survey": "", "pipe.torque_loss_n_m": T_Z, "string.elements": N_EL,
-                                 "string.scheme": "chain",  # the chain's stick band (test_characteristics: nodes)
-                                 "sim.initial_state": "rest", "contact.friction_model": model,
-                                 "drive.rotary_speed_rpm": omega * 30.0 / math.pi,
-                                 "drive.mode": "speed"})  # the top turns at exactly omega: k_0 omega t loads it
+                                    "string.scheme": "chain",  # the chain's stick band (test_characteristics: nodes)
+                                    "sim.initial_state": "rest", "contact.friction_model": model,
+                                    "drive.rotary_speed_rpm": omega * 30.0 / math.pi,
+                                    "drive.mode": "speed"})  # the top turns at exactly omega: k_0 omega t loads it
     return Simulator(cfg)
 
 
@@ -70,7 +70,7 @@ def test_a_stuck_bha_holds_on_the_bit_and_rolls_without_slip_on_the_wall():
     and slip stay at zero; above it the wall friction can only hold the slip, whose lateral component the BHA's
     lateral stiffness must carry: the BHA rolls on the wall without slipping (v_r' = 0) until it slips."""
     cfg = load_torsional(overrides={"well.survey": "", "pipe.torque_loss_n_m": 0.0, "string.elements": N_EL,
-                                 "sim.initial_state": "rest", "bha.eccentricity_m": 0.0})
+                                    "sim.initial_state": "rest", "bha.eccentricity_m": 0.0})
     s, u, p, _ = Simulator(cfg).kernel_arrays()
     ds, o = np.zeros_like(s), np.zeros(R.N_OUT)
     wob = u[R.U_WOB]
@@ -134,8 +134,8 @@ def test_energy_balance_through_stick_and_slip():
     work. The powers are integrated with the RK4 weights of the very stages the kernel evaluates (a replica of
     integrate.rk4_step, checked against the simulator state by state)."""
     cfg = load_torsional(overrides={"string.elements": N_EL_E, "sim.initial_state": "rest", "string.scheme": "chain",
-                                 "drive.rotary_speed_rpm": 30.0,
-                                 "drive.mode": "speed"})  # the replica's drive work: the ideal drive's
+                                    "drive.rotary_speed_rpm": 30.0,
+                                    "drive.mode": "speed"})  # the replica's drive work: the ideal drive's
     sim = Simulator(cfg)
     s, u, p, _ = sim.kernel_arrays()
     dt = cfg.sim.dt_s
@@ -229,7 +229,7 @@ def test_energy_balance_of_the_characteristics_scheme_through_stick_and_slip():
     from drill_twin.core import drive_control as DC
 
     cfg = load_torsional(overrides={"string.elements": N_EL_E, "sim.initial_state": "rest",
-                                 "drive.rotary_speed_rpm": 100.0, "drive.mode": "speed"})
+                                    "drive.rotary_speed_rpm": 100.0, "drive.mode": "speed"})
     assert cfg.string.scheme == "characteristics"
     sim = Simulator(cfg)
     s, u, p, c = sim.kernel_arrays()
