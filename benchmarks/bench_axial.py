@@ -5,13 +5,20 @@ All are Simulator.step on the shipped 65-deg well with the vibration estimators,
 on both schemes: the torsional string (params.TORSIONAL_MODEL: the WOB imposed at the bit) and the axial string
 with the autodriller and the rgd bit (the default since issue 18; on the characteristics scheme the axial rows are
 a chain beside the lines, MODEL.md 9.9). They run interleaved so that a shared, noisy machine slows them alike;
-the best of each is printed with the axial string's ratio to the torsional string of the same scheme.
-Usage: python benchmarks/bench_axial.py [--elements N ...] [--steps S] [--rounds R]
+the best of each is printed with the axial string's ratio to the torsional string of the same scheme, and the
+compiled torsional chain ../shared/perf/chain.c at the same N (run before and after, bench_chain.py's) with each
+kernel's ratio to it.
+Usage: python benchmarks/bench_axial.py [--elements N ...] [--steps S] [--rounds R] [--reference chain.c]
 """
 from __future__ import annotations
 
 import argparse
+import subprocess
+import tempfile
 import time
+from pathlib import Path
+
+from bench_chain import REFERENCE, c_steps_per_s
 
 SCHEMES = ("characteristics", "chain")
 
@@ -39,16 +46,24 @@ def main() -> None:
     ap.add_argument("--elements", type=int, nargs="+", default=[50, 100, 200])
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--reference", type=Path, default=REFERENCE)
     args = ap.parse_args()
-    print(f"{'N':>5} {'scheme':>16} {'torsional':>11} {'axial':>11} {'ratio':>6}   (steps/s, best of {args.rounds})")
-    for n in args.elements:
-        sims = [simulator(n, axial, scheme) for scheme in SCHEMES for axial in (False, True)]
-        best = [0.0] * len(sims)
-        for _ in range(args.rounds):
-            best = [max(b, rate(sim, args.steps)) for b, sim in zip(best, sims)]
-        for k, scheme in enumerate(SCHEMES):
-            tors, ax = best[2 * k], best[2 * k + 1]
-            print(f"{n:>5} {scheme:>16} {tors:>11.4g} {ax:>11.4g} {ax / tors:>6.2f}")
+    with tempfile.TemporaryDirectory() as tmp:
+        binary = Path(tmp) / "chain"
+        subprocess.run(["gcc", "-O2", "-o", str(binary), str(args.reference), "-lm"], check=True)
+        print(f"{'N':>5} {'scheme':>16} {'torsional':>11} {'axial':>11} {'ratio':>6} {'C chain':>11} "
+              f"{'tors./C':>7} {'axial/C':>7}   (steps/s, best of {args.rounds}; C: mean of before and after)")
+        for n in args.elements:
+            sims = [simulator(n, axial, scheme) for scheme in SCHEMES for axial in (False, True)]
+            c_before = c_steps_per_s(binary, n, args.steps)
+            best = [0.0] * len(sims)
+            for _ in range(args.rounds):
+                best = [max(b, rate(sim, args.steps)) for b, sim in zip(best, sims)]
+            c_ref = 0.5 * (c_before + c_steps_per_s(binary, n, args.steps))
+            for k, scheme in enumerate(SCHEMES):
+                tors, ax = best[2 * k], best[2 * k + 1]
+                print(f"{n:>5} {scheme:>16} {tors:>11.4g} {ax:>11.4g} {ax / tors:>6.2f} {c_ref:>11.4g} "
+                      f"{tors / c_ref:>7.2f} {ax / c_ref:>7.2f}")
 
 
 if __name__ == "__main__":
