@@ -68,6 +68,24 @@ def verdicts(n: int, drilling_s: float, seed: int) -> None:
     print(f"stick-slip verdict agrees with the truth on {agree} of {n} cases (seed {seed})")
 
 
+def noise_seeds(n: int, drilling_s: float) -> None:
+    """The stick-slip 10-Hz case with ``n`` draws of the sensors' noise (one truth): the spread of the bit speed's
+    error that one draw (the tests' seed 0) does not show."""
+    from drill_twin.core.params import SimParams
+    from drill_twin.core.simulator import procedure_end_s
+    from drill_twin.follow.validation import Case, follow_case, score
+
+    start = procedure_end_s(SimParams())
+    truth, errors = None, []
+    for seed in range(n):
+        truth, est, _ = follow_case(Case(STICK_SLIP_RPM), drilling_s, 10.0, seed=seed, truth=truth)
+        sc = score(truth, est, start)
+        errors.append(100 * sc.bit_rms_fraction)
+        print(f"  stick-slip, 10 Hz, noise seed {seed}: {_fmt(sc)}", flush=True)
+    print(f"stick-slip bit RMS error over {n} noise seeds: {min(errors):.1f}-{max(errors):.1f} % (mean "
+          f"{np.mean(errors):.1f} %)")
+
+
 def real_time(seconds: float) -> None:
     from drill_twin.follow.follower import RigFollower
     from drill_twin.follow.synthetic import rig_samples, twin_truth
@@ -103,6 +121,7 @@ def main() -> None:
     ap.add_argument("--mix", type=int, default=10, help="cases of the hidden mix (0: skip)")
     ap.add_argument("--seed", type=int, default=2026, help="seed of the hidden mix")
     ap.add_argument("--real-time", type=float, default=120.0, help="seconds of data for the timing (0: skip)")
+    ap.add_argument("--noise-seeds", type=int, default=0, help="stick-slip 10-Hz case with this many noise draws")
     ap.add_argument("--skip-accuracy", action="store_true")
     ap.add_argument("--figure", default=None, help="write the stick-slip 10-Hz case's figure here (RESULTS.md)")
     ap.add_argument("--only-figure", action="store_true", help="run only the stick-slip 10-Hz case")
@@ -111,6 +130,8 @@ def main() -> None:
         real_time(args.real_time)
     if not args.skip_accuracy:
         accuracy(args.drilling, args.figure, args.only_figure)
+    if args.noise_seeds > 0:
+        noise_seeds(args.noise_seeds, args.drilling)
     if args.mix > 0:
         verdicts(args.mix, args.drilling, args.seed)
 

@@ -56,6 +56,10 @@ class FollowSettings:
                                     "string's characteristics to the bit (needs follow.smoother_lag_s >= the wave "
                                     "travel time; the ensemble where data are missing) | ensemble = the members' "
                                     "mean (docs/FOLLOW.md 1)", choices=("waves", "ensemble"), live=False)
+    bit_speed_median_s: float = setting(0.5, "s", 0.0, 10.0, "window of the running median over the waves' bit "
+                                        "speed (removes the sensors' white noise, keeps the slip's fronts; within "
+                                        "what follow.smoother_lag_s leaves after the wave travel; 0 = none; "
+                                        "docs/FOLLOW.md 1)", live=False)
     output_rate_hz: float = setting(10.0, "Hz", 1.0, 100.0, "rate of the estimates (the ensemble is stepped in "
                                     "slots of this period, whatever the data rate)", live=False)
     reorder_window_s: float = setting(0.5, "s", 0.0, 10.0, "samples are held this long (stamp time) to put "

@@ -61,46 +61,79 @@ class WaveObserver:
         while buf and buf[0][0] < t_s - self._keep_s:
             buf.popleft()
 
-    def _at(self, name: str, times: tuple[float, float]) -> tuple[float, float] | None:
-        """The channel linearly interpolated at both ``times``, or None if either is outside its samples or in a
-        gap (its neighbours more than BRACKET_PERIODS of the channel's recent sample period apart)."""
+    def _at(self, name: str, times: np.ndarray) -> np.ndarray | None:
+        """The channel linearly interpolated at ``times`` (ascending), NaN where a time is outside its samples or in
+        a gap (its neighbours more than BRACKET_PERIODS of the channel's recent sample period apart); None with
+        fewer than 3 samples."""
         buf = self._samples[name]
         if len(buf) < 3:
             return None
         t = np.fromiter((s[0] for s in buf), float, len(buf))
+        v = np.fromiter((s[1] for s in buf), float, len(buf))
         period = float(np.median(np.diff(t[-min(len(t), 50):])))
-        out = []
-        for t_s in times:
-            if not t[0] <= t_s <= t[-1]:
-                return None
-            i = int(np.searchsorted(t, t_s))
-            if i == 0:
-                out.append(float(buf[0][1]))
-                continue
-            (ta, va), (tb, vb) = buf[i - 1], buf[i]
-            if tb - ta > BRACKET_PERIODS * period:
-                return None
-            out.append(va if tb == ta else va + (vb - va) * (t_s - ta) / (tb - ta))
-        return out[0], out[1]
+        i = np.clip(np.searchsorted(t, times), 1, len(t) - 1)
+        out = np.interp(times, t, v)
+        bad = (times < t[0]) | (times > t[-1]) | ((t[i] - t[i - 1] > BRACKET_PERIODS * period) & (times > t[0]))
+        out[bad] = np.nan
+        return out
 
-    def bit_speed(self, t_s: float) -> tuple[float, float] | None:
-        """(w_bit at ``t_s`` [rad/s], the standard deviation the sensor noises give it [rad/s]), or None when the
-        samples at t_s - tau and t_s + tau are not there (not yet, or a dropout)."""
-        times = (t_s - self.tau_s, t_s + self.tau_s)
-        speeds, torques = self._at("rotary_speed", times), self._at("surface_torque", times)
-        if speeds is None or torques is None:
+    def sample_period_s(self) -> float | None:
+        """The surface torque's recent sample period [s] (the median of its last 50 intervals)."""
+        buf = self._samples["surface_torque"]
+        if len(buf) < 3:
             return None
-        (w1, w2), (t1, t2) = speeds, torques
+        t = np.fromiter((s[0] for s in buf), float, len(buf))
+        return float(np.median(np.diff(t[-min(len(t), 50):])))
+
+    def raw_bit_speed(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """(w_bit [rad/s], the standard deviation the sensor noises give it [rad/s]) at each of ``times``, NaN
+        where the samples at t - tau or t + tau are not there; None before any data."""
+        lo, hi = times - self.tau_s, times + self.tau_s
+        w1, w2 = self._at("rotary_speed", lo), self._at("rotary_speed", hi)
+        t1, t2 = self._at("surface_torque", lo), self._at("surface_torque", hi)
+        if w1 is None or w2 is None or t1 is None or t2 is None:
+            return None
         z, s = self.z, self.settings
         w = 0.5 * (w1 + t1 / z) + 0.5 * (w2 - t2 / z)
         sw = s.speed_noise_rpm * math.pi / 30.0
-        st1 = max(s.torque_noise_fraction * abs(t1), s.torque_noise_floor_n_m) / z
-        st2 = max(s.torque_noise_fraction * abs(t2), s.torque_noise_floor_n_m) / z
+        st1 = np.maximum(s.torque_noise_fraction * np.abs(t1), s.torque_noise_floor_n_m) / z
+        st2 = np.maximum(s.torque_noise_fraction * np.abs(t2), s.torque_noise_floor_n_m) / z
+        return w, 0.5 * np.sqrt(2.0 * sw * sw + st1 * st1 + st2 * st2)
+
+    def median_half_width(self) -> int:
+        """Samples on each side of the running median: follow.bit_speed_median_s / 2 in sample periods of the
+        surface torque, within what follow.smoother_lag_s leaves after the wave travel (the median needs the data
+        that far beyond t + tau)."""
+        period = self.sample_period_s()
+        if not period or period <= 0.0:
+            return 0
+        half = min(0.5 * self.settings.bit_speed_median_s, max(0.0, self.settings.smoother_lag_s - self.tau_s))
+        return int(math.floor(half / period + 1e-9))
+
+    def bit_speed(self, t_s: float) -> tuple[float, float] | None:
+        """(w_bit at ``t_s`` [rad/s], its standard deviation from the sensor noises [rad/s]), or None when the
+        samples at t_s - tau and t_s + tau are not there (not yet, or a dropout).
+
+        The running median of the formula's values at t_s + k dt, |k| <= median_half_width() (dt the torque's
+        sample period; those in a gap left out) removes the sensors' white noise and keeps the slip's fronts, where
+        a running mean smears them (FOLLOW.md 1). Its standard deviation: the samples' times sqrt(pi / 2n), the
+        median's large-sample efficiency against n independent samples."""
+        m = self.median_half_width()
+        period = self.sample_period_s() if m else 0.0
+        times = t_s + period * np.arange(-m, m + 1)
+        raw = self.raw_bit_speed(times)
+        if raw is None or not np.isfinite(raw[0][m]):
+            return None
+        w_all, sd_all = raw
+        ok = np.isfinite(w_all)
+        n = int(ok.sum())
+        w = float(np.median(w_all[ok]))
+        sd = float(sd_all[m]) * min(1.0, math.sqrt(math.pi / (2.0 * n)))
         h = self._history
         h.append((t_s, w))
         while h and h[0][0] < t_s - HISTORY_S:
             h.popleft()
-        return w, 0.5 * math.sqrt(2.0 * sw * sw + st1 * st1 + st2 * st2)
+        return w, sd
 
     def predict(self, t_s: float) -> tuple[float, float] | None:
         """Through a dropout: (w_bit at ``t_s``, its standard deviation) from the estimates before it, or None

@@ -61,8 +61,6 @@ def test_stick_slip_at_10_hz(stick_slip):
     assert sc.est_stick_slip
 
 
-@pytest.mark.xfail(strict=True, reason="issue 20's 10 % is not met: 10.8 % measured (the bit speed from the "
-                   "surface waves: the 1-% torque noise alone is ~10 % at 30 rpm; docs/FOLLOW.md 1, 6)")
 def test_stick_slip_bit_speed_within_10_percent(stick_slip):
     truth, est, _ = stick_slip
     sc = score(truth, est, START_S)
