@@ -59,13 +59,14 @@ def prior_friction(cfg: Config, intervals: tuple[FrictionInterval, ...]) -> np.n
     return np.full(len(intervals), cfg.pipe.friction_open_hole)
 
 
-def unit_profiles(cfg: Config, intervals: tuple[FrictionInterval, ...]) -> np.ndarray:
-    """Friction torque [N m] of each pipe element per unit friction factor of each interval, (K, N).
+def unit_profiles(cfg: Config, intervals: tuple[FrictionInterval, ...], wob_n: float | None = None) -> np.ndarray:
+    """Friction torque [N m] of each pipe element per unit friction factor of each interval, (K, N), at ``wob_n``
+    [N] (default the model's ``bit.wob_n``; the bit's reaction sets the string's tension from below).
 
     The soft-string wall forces do not depend on the friction factor, so an element's torque is exactly
     mu_k x this profile (the stiff string's only to first order, docs/FOLLOW.md)."""
     unit_cfg = dataclasses.replace(cfg, pipe=dataclasses.replace(cfg.pipe, friction_cased=1.0, friction_open_hole=1.0))
-    base = np.array(element_friction(unit_cfg, cfg.bit.wob_n))
+    base = np.array(element_friction(unit_cfg, cfg.bit.wob_n if wob_n is None else wob_n))
     n = base.shape[0]
     depth = (np.arange(n) + 0.5) * cfg.pipe.length_m / n
     out = np.zeros((len(intervals), n))
@@ -75,6 +76,10 @@ def unit_profiles(cfg: Config, intervals: tuple[FrictionInterval, ...]) -> np.nd
         out[k, inside] = base[inside]
     return out
 
+
+#: A measured WOB this far [N] from the one the members' friction profiles were made at rebuilds them (the
+#: torque-drag's friction moves by about 0.1 % of itself per kN on the shipped well, FOLLOW.md 1).
+WOB_PROFILE_TOL_N = 1000.0
 
 SHRINK = 2.0  # multiple of the sampling variance of a correlation (1/members) below which a regression is dropped
 
@@ -160,6 +165,7 @@ class Ensemble:
         self.intervals = friction_intervals(self.cfg)
         self.friction_max = stable_friction_max(self.cfg, s.friction_min, s.friction_max)
         self.unit = unit_profiles(self.cfg, self.intervals)
+        self.profile_wob_n = self.cfg.bit.wob_n  # the WOB [N] the unit profiles are made at
         self.n_el = self.unit.shape[1]
         self._rng = np.random.default_rng(s.seed)
         prior = prior_friction(self.cfg, self.intervals)
@@ -247,6 +253,28 @@ class Ensemble:
         self._apply_friction()
         self._surface_torque()
         return k
+
+    def set_wob(self, wob_n: float) -> None:
+        """The measured WOB [N] (``rig/wob``) imposed at every member's bit from now on. The members' angles move by
+        the quasi-static twist of the change, so that a member turning steadily stays in equilibrium (as for a
+        friction change, :meth:`_shift_twist`): the change of its torque on bit carried by every spring, and beyond
+        WOB_PROFILE_TOL_N from the profiles' WOB the friction profiles rebuilt at the measured WOB (the bit's load
+        sets the string's tension from below) with the twist of their change."""
+        n = self.n_el
+        k = self.P[0, D.offsets(n)[1]:D.offsets(n)[1] + n + 1]  # the springs' stiffness, top drive to BHA
+        t_bit = self.O[:, R.O_TBIT].copy()
+        self.U[:, R.U_WOB] = float(wob_n)
+        self._refresh_outputs()
+        d = -np.outer(self.O[:, R.O_TBIT] - t_bit, np.cumsum(1.0 / k))  # (members, N + 1)
+        if abs(wob_n - self.profile_wob_n) > WOB_PROFILE_TOL_N:
+            new = unit_profiles(self.cfg, self.intervals, float(wob_n))
+            d += self.mu @ twist_per_friction(new - self.unit, k)
+            self.unit, self.profile_wob_n = new, float(wob_n)
+            self._twist = twist_per_friction(self.unit, k)
+            self._apply_friction()
+        self.S[:, R.N_STATE:R.N_STATE + n] += d[:, :n]
+        self.S[:, R.S_PHI] += d[:, n]
+        self._refresh_outputs()
 
     # -- update ----------------------------------------------------------------------------------------------------
     def obs_std(self, measured_n_m: float) -> float:

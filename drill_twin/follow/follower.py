@@ -76,6 +76,7 @@ class RigFollower:
         self.monitor = V.VibrationMonitor(cfg.vibration, self.slot_s)
         self._speed = math.nan
         self._torque = math.nan
+        self._wob: float | None = None  # the latest measured WOB [N] (rig/wob), None before any
         self._next_out = math.nan
         self._t0 = math.nan  # stamp of the first rotary-speed sample: the start of the estimates
         self._speeds: deque[float] = deque(maxlen=int(round(self.settings.smoother_lag_s / self.slot_s)) + 1)
@@ -102,6 +103,8 @@ class RigFollower:
             if name == "rotary_speed":
                 if self.ensemble is None:
                     self.ensemble = Ensemble(self.cfg, self.settings, t, v)
+                    if self._wob is not None:
+                        self.ensemble.set_wob(self._wob)
                     self._t0 = t
                     self._next_out = t + self.slot_s
                     self._next_resample = t + self.settings.resample_s
@@ -120,6 +123,11 @@ class RigFollower:
                 if rs > 0.0 and t >= self._next_resample:
                     self.resampled += self.ensemble.resample()
                     self._next_resample = t + rs
+            elif name == "wob":  # the members' bit takes the measured WOB (FOLLOW.md 1)
+                self._wob = v
+                if self.ensemble is not None:
+                    self._advance(t, out)
+                    self.ensemble.set_wob(v)
             elif name == "bit_depth":
                 self._check_depth(v)
         return out

@@ -28,6 +28,7 @@ class Truth:
     bit_speed_rad_s: np.ndarray
     vibration: dict
     cfg: Config
+    wob_n: np.ndarray | None = None  # the WOB acting at the bit [N] (the off_bottom start's ramp included)
 
     @property
     def stick_slip(self) -> bool:
@@ -43,16 +44,17 @@ def twin_truth(cfg: Config, duration_s: float, rate_hz: float = 100.0) -> Truth:
     if t.shape[0] < n:
         raise ArithmeticError(f"the twin faulted at t = {t[-1] if t.size else 0.0:.3f} s: {sim.fault}")
     return Truth(t, states[:, R.S_WTD].copy(), outs[:, R.O_TSURF].copy(), states[:, R.S_W].copy(),
-                 sim.vibration(), cfg)
+                 sim.vibration(), cfg, outs[:, R.O_WOB].copy())
 
 
 def rig_samples(truth: Truth, rate_hz: float, *, torque_noise: float = 0.01, speed_noise_rpm: float = 0.5,
                 dropout: tuple[float, float] | None = None, latency_s: float = 0.2, jitter_s: float = 0.0,
-                seed: int = 0) -> list[tuple[float, str, float, float]]:
+                seed: int = 0, wob_noise: float | None = None) -> list[tuple[float, str, float, float]]:
     """The rig's stream of ``truth``: ``(arrival_s, channel, stamp_s, value)`` in arrival order.
 
     Samples every ``1/rate_hz`` s (nearest truth sample); noise: ``torque_noise`` x |torque| (Gaussian std) and
-    ``speed_noise_rpm``; ``dropout = (start_s, length_s)`` removes both channels; arrival = stamp + ``latency_s`` +
+    ``speed_noise_rpm``; with ``wob_noise`` (a fraction of the reading) also a ``wob`` channel, the truth's WOB;
+    ``dropout = (start_s, length_s)`` removes both channels; arrival = stamp + ``latency_s`` +
     |N(0, jitter_s)| (a jitter larger than the period reorders samples)."""
     rng = np.random.default_rng(seed)
     dt = truth.t_s[1] - truth.t_s[0]
@@ -64,8 +66,12 @@ def rig_samples(truth: Truth, rate_hz: float, *, torque_noise: float = 0.01, spe
         keep &= ~((stamps >= dropout[0]) & (stamps < dropout[0] + dropout[1]))
     speed = truth.rotary_speed_rad_s[idx] + speed_noise_rpm * RPM * rng.standard_normal(stamps.size)
     torque = truth.surface_torque_n_m[idx] * (1.0 + torque_noise * rng.standard_normal(stamps.size))
+    channels = [("rotary_speed", np.maximum(speed, 0.0)), ("surface_torque", torque)]
+    if wob_noise is not None:  # (drawn after the others: the speed and torque noise stay those of the same seed)
+        wob = truth.wob_n[idx] * (1.0 + wob_noise * rng.standard_normal(stamps.size))
+        channels.append(("wob", np.maximum(wob, 0.0)))
     out = []
-    for name, values in (("rotary_speed", np.maximum(speed, 0.0)), ("surface_torque", torque)):
+    for name, values in channels:
         arrival = stamps + latency_s + np.abs(jitter_s * rng.standard_normal(stamps.size))
         out += [(float(a), name, float(t), float(v)) for a, t, v, k in zip(arrival, stamps, values, keep) if k]
     out.sort(key=lambda r: (r[0], r[1]))

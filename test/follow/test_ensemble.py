@@ -82,3 +82,30 @@ def test_friction_max_is_capped_where_rk4_would_be_unstable():
     # has no ramp, so the cap is the factors' own range [0, 1]
     with pytest.raises(ParameterError, match=r"dt_s|\[0, 1\]"):
         Simulator(replace_dotted(ens.cfg, dict.fromkeys(both, ens.friction_max + 0.01)))
+
+
+def test_the_measured_wob_is_imposed_at_the_members_bit():
+    """rig/wob: every member's bit takes it; beyond WOB_PROFILE_TOL_N from the profiles' WOB the friction profiles
+    are those of the torque-drag at the measured WOB, and a member turning steadily at the old WOB is moved to the
+    steady state of the new one (the quasi-static twist), not kicked into an oscillation."""
+    from drill_twin.follow.ensemble import WOB_PROFILE_TOL_N
+
+    cfg = model_config(replace_dotted(Config(), {"drive.rotary_speed_rpm": 120.0}), SMALL)
+    ens = Ensemble(cfg, SMALL, 0.0, 120.0 * np.pi / 30.0)
+    unit0 = ens.unit.copy()
+    ens.set_wob(cfg.bit.wob_n + 0.5 * WOB_PROFILE_TOL_N)  # within the tolerance: the bit's load only
+    assert np.all(ens.U[:, R.U_WOB] == cfg.bit.wob_n + 0.5 * WOB_PROFILE_TOL_N)
+    np.testing.assert_array_equal(ens.unit, unit0)
+    wob = cfg.bit.wob_n + 40e3
+    ens.set_wob(wob)
+    assert np.all(ens.U[:, R.U_WOB] == wob) and ens.profile_wob_n == wob
+    np.testing.assert_allclose(ens.unit, unit_profiles(cfg, ens.intervals, wob), rtol=1e-12)
+    assert not np.allclose(ens.unit, unit0, rtol=1e-3)  # the string's tension, hence its wall forces, changed
+    # member 0 against the kernel's own steady state at the new WOB and its friction factor: the pipe's twist
+    s, u, p = ens.S[0].copy(), ens.U[0].copy(), ens.P[0].copy()
+    st = steady_state(p, u, s)
+    n = ens.n_el
+    twist = lambda x: x[R.N_STATE:R.N_STATE + n] - x[R.S_TD]  # noqa: E731 (the angles below the top drive)
+    moved = np.abs(twist(s) - twist(st)).max()
+    print(f"member 0 after the WOB step: {moved:.2e} rad from its steady twist (total {np.abs(twist(st)).max():.2f})")
+    assert moved < 2e-3 * np.abs(twist(st)).max()

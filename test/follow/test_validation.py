@@ -7,6 +7,7 @@ benchmarks/bench_follow.py runs the defaults at full length and prints the figur
 """
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from drill_twin.core.params import SimParams
@@ -96,3 +97,23 @@ def test_the_waves_need_the_smoother_lag_to_reach_the_bit():
     f = RigFollower(case.model_config(), FollowSettings(members=4, smoother_lag_s=1.0))
     assert f.waves is None and "follow.smoother_lag_s = 1 s" in f.warnings[-1]
     assert RigFollower(case.model_config(), FollowSettings(members=4)).waves is not None  # 1.57 s < 2 s
+
+
+def test_the_members_drill_with_the_measured_wob():
+    """The rig's WOB (80 kN, on rig/wob with 2 % noise) where the model was set up at 20 kN: the members' bits take
+    the measured WOB and the friction factor still comes out within 0.02."""
+    from drill_twin.core import rotor as R
+    from drill_twin.follow.follower import RigFollower
+    from drill_twin.follow.synthetic import rig_samples, twin_truth
+
+    truth_case, nominal = Case(80.0, wob_n=80e3), Case(80.0, wob_n=20e3)
+    cfg = truth_case.truth_config()
+    truth = twin_truth(cfg, START_S + 60.0)
+    f = RigFollower(nominal.model_config(), FollowSettings(members=6))
+    est = f.run(rig_samples(truth, 10.0, latency_s=0.2, wob_noise=0.02))
+    sc = score(truth, est, START_S)
+    wob = f.ensemble.U[:, R.U_WOB]
+    print(f"members' WOB {wob.min():.0f}..{wob.max():.0f} N; {sc}")
+    assert np.all(np.abs(wob - 80e3) <= 0.1 * 80e3)  # the last sample's, noise 2 %
+    assert f.ensemble.profile_wob_n > 70e3  # the friction profiles were rebuilt at the measured WOB
+    assert abs(sc.friction_est - sc.friction_true) <= 0.02, sc
