@@ -137,6 +137,7 @@
       friction_min: 0.02  # lowest friction factor a member may take; a finite value in [0, 1]
       friction_max: 0.6  # highest friction factor a member may take (capped at start to what the members' RK4 step keeps stable); a finite value in [0.01, 2]
       friction_walk_per_sqrt_s: 0.003  # random walk of the friction factors (lets them follow a slow change; keeps the ensemble alive); a finite value in [0, 0.1] 1/s^0.5
+      friction_window_s: 10.0  # the published friction factors are the ensemble's posterior means over this much data time, their band widened by the means' spread (longer than a stick-slip cycle: in stick-slip the update swings with the cycle; 0 = the latest; docs/FOLLOW.md 1); a finite value in [0, 600] s
       friction_systematic_std: 0.008  # systematic error added in quadrature to the friction band (unknown mud, rock and BHA; docs/FOLLOW.md); a finite value in [0, 0.2]
       speed_noise_rpm: 0.5  # rotary-speed sensor noise: the members are driven by the measured speed, so it is added to the bit-speed band; a finite value in [0, 100] rpm
       torque_noise_fraction: 0.01  # surface-torque sensor noise, fraction of the reading; a finite value in [0, 1]

@@ -77,6 +77,7 @@ class RigFollower:
         self._speed = math.nan
         self._torque = math.nan
         self._wob: float | None = None  # the latest measured WOB [N] (rig/wob), None before any
+        self._mu_window: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (t, posterior means, stds)
         self._next_out = math.nan
         self._t0 = math.nan  # stamp of the first rotary-speed sample: the start of the estimates
         self._speeds: deque[float] = deque(maxlen=int(round(self.settings.smoother_lag_s / self.slot_s)) + 1)
@@ -155,8 +156,7 @@ class RigFollower:
         ens = self.ensemble
         w, w_std = ens.bit_speed()
         w_std = math.hypot(w_std, self.settings.speed_noise_rpm * math.pi / 30.0)
-        mu, mu_std = ens.friction()
-        band = np.hypot(mu_std, self.settings.friction_systematic_std)
+        mu, band = self._friction(ens.t_s, *ens.friction())
         t_pred, _ = ens.surface_torque()
         regimes = ens.member_regimes()
         p_ss = float(np.isin(regimes, (1, 3)).mean())
@@ -181,6 +181,21 @@ class RigFollower:
         est = Estimate(t, speed, w, w_std, mu, band, t_pred, self._torque, self.monitor.metrics(), p_ss)
         self.latest = est
         return est
+
+    def _friction(self, t_s: float, mu: np.ndarray, mu_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The published friction factors and their standard deviations (K,): the ensemble's posterior means over
+        the last ``follow.friction_window_s`` of data time, the band the posterior std, the means' spread over
+        the window and ``follow.friction_systematic_std`` in quadrature (FOLLOW.md 1: in stick-slip the update
+        on the instantaneous torque swings with the cycle, +-0.03, a parameter of the hole does not)."""
+        win = self._mu_window
+        win.append((t_s, mu.copy(), mu_std.copy()))
+        while len(win) > 1 and win[0][0] <= t_s - self.settings.friction_window_s:
+            win.popleft()
+        values = np.array([w[1] for w in win])
+        stds = np.array([w[2] for w in win])
+        spread = values.std(axis=0) if len(win) > 1 else np.zeros_like(mu)
+        band = np.sqrt(np.mean(stds**2, axis=0) + spread**2 + self.settings.friction_systematic_std**2)
+        return values.mean(axis=0), band
 
     def run(self, samples) -> list[Estimate]:
         """Feed ``[(arrival_s, channel, stamp_s, value), ...]`` in order (a log, or synthetic data) and flush at

@@ -34,6 +34,10 @@ class FollowSettings:
                                   "at start to what the members' RK4 step keeps stable)", live=False)
     friction_walk_per_sqrt_s: float = setting(0.003, "1/s^0.5", 0.0, 0.1, "random walk of the friction factors "
                                               "(lets them follow a slow change; keeps the ensemble alive)")
+    friction_window_s: float = setting(10.0, "s", 0.0, 600.0, "the published friction factors are the ensemble's "
+                                       "posterior means over this much data time, their band widened by the "
+                                       "means' spread (longer than a stick-slip cycle: in stick-slip the update "
+                                       "swings with the cycle; 0 = the latest; docs/FOLLOW.md 1)")
     friction_systematic_std: float = setting(0.008, "-", 0.0, 0.2, "systematic error added in quadrature to the "
                                              "friction band (unknown mud, rock and BHA; docs/FOLLOW.md)")
     speed_noise_rpm: float = setting(0.5, "rpm", 0.0, 100.0, "rotary-speed sensor noise: the members are driven by "
