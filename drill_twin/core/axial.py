@@ -209,17 +209,31 @@ def hook_load(s, p, sa, pa, n):
 
 
 @njit(inline="always")
+def element_springs(s, p, sa, am, n, i, ta_above):
+    """(tension [N] of the spring below element ``i``, the axial force [N] of its springs and its weight along the
+    hole) with the tension of the spring above it ``ta_above`` [N]; ``am`` = the element arrays' start in the
+    parameters (module docstring)."""
+    below = s[sa + i + 1] if i < n - 1 else s[sa + 2 * n + AS_ZB]
+    ta_below = p[am + n + i + 1] * (below - s[sa + i])
+    return ta_below, ta_below - ta_above + p[am + 2 * n + 1 + i]
+
+
+@njit(inline="always")
+def element_capacity(p, am, n, i, ta_above, ta_below):
+    """The dynamic wall friction mu_i N_i [N] of element ``i`` between the tensions ``ta_above`` and ``ta_below``
+    [N] of its springs (normal_force at their mean)."""
+    ac = am + 3 * n + 1
+    return p[ac + 4 * n + i] * normal_force(0.5 * (ta_above + ta_below), p[ac + n + i], p[ac + 2 * n + i],
+                                            p[ac + 3 * n + i])
+
+
+@njit(inline="always")
 def element_load(s, p, sa, am, n, i, ta_above):
     """(tension [N] of the spring below element ``i``, the axial force [N] of its springs and its weight along the
     hole, its dynamic wall friction mu_i N_i [N] from its mean tension, normal_force) with the tension of the spring
-    above it ``ta_above`` [N]; ``am`` = the element arrays' start in the parameters (module docstring)."""
-    ak, ac = am + n, am + 3 * n + 1
-    below = s[sa + i + 1] if i < n - 1 else s[sa + 2 * n + AS_ZB]
-    ta_below = p[ak + i + 1] * (below - s[sa + i])
-    f_ext = ta_below - ta_above + p[am + 2 * n + 1 + i]
-    cap_f = p[ac + 4 * n + i] * normal_force(0.5 * (ta_above + ta_below), p[ac + n + i], p[ac + 2 * n + i],
-                                             p[ac + 3 * n + i])
-    return ta_below, f_ext, cap_f
+    above it ``ta_above`` [N]: element_springs and element_capacity."""
+    ta_below, f_ext = element_springs(s, p, sa, am, n, i, ta_above)
+    return ta_below, f_ext, element_capacity(p, am, n, i, ta_above, ta_below)
 
 
 @njit(inline="always")
@@ -294,5 +308,5 @@ def sweep(s, p, sa, ss, pa, n, phi_new):
 
 
 __all__ = ["AP_BITM", "bit_radius_m", "rgd_constants", "AS_DEEP", "AS_VB", "AS_ZB", "AS_ZBLK", "BIT_MODELS", "BIT_RGD", "BIT_SEED", "HOIST_MODES",
-           "HOIST_WOB", "bit_and_block_rows", "bit_axial", "element_load", "hoist_control", "hook_load", "layout", "normal_force", "param_size", "resist2", "state_size",
+           "HOIST_WOB", "bit_and_block_rows", "bit_axial", "element_capacity", "element_load", "element_springs", "hoist_control", "hook_load", "layout", "normal_force", "param_size", "resist2", "state_size",
            "surface_at", "sweep"]

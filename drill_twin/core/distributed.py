@@ -217,8 +217,10 @@ def rhs(s, u, p, ds, o):
         R.rhs(s, u, p, ds, o)
         return
     if p[R.P_WAVE] != 0.0:
-        if p[R.P_AX] != 0.0:
-            rhs_wave_axial(s, u, p, ds, o)
+        if p[R.P_AX] != 0.0:  # the friction capacities at this state (advance holds those of the step's start)
+            cap = np.empty(n)
+            wave_axial_capacity(s, p, cap)
+            rhs_wave_axial(s, u, p, ds, o, cap)
         else:
             rhs_wave(s, u, p, ds, o)
         return
@@ -612,11 +614,28 @@ def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, 
 
 
 @njit
-def rhs_wave_axial(s, u, p, ds, o):
+def wave_axial_capacity(s, p, cap):
+    """Each element's dynamic wall friction mu_i N_i [N] at state ``s`` into ``cap`` (N,) (axial.element_capacity,
+    from the mean tension of its springs). The characteristics scheme holds it over a step, from the step's start
+    (integrate.advance; MODEL.md 9.9): the RK4 stages of the axial rows and the wave step's node solves read it."""
+    n = int(p[R.P_NEL])
+    pa = int(p[R.P_AX])
+    sa = axial_start(p)
+    am = pa + AX.N_AX_SCALAR_PARAM
+    ta_above = AX.hook_load(s, p, sa, pa, n)
+    for i in range(n):
+        ta_below, _ = AX.element_springs(s, p, sa, am, n, i, ta_above)
+        cap[i] = AX.element_capacity(p, am, n, i, ta_above, ta_below)
+        ta_above = ta_below
+
+
+@njit
+def rhs_wave_axial(s, u, p, ds, o, cap):
     """The rows the RK4 step takes under the characteristics scheme with the axial string (MODEL.md 9.9): the top
     drive's and the BHA's (the BHA with the bit force of the depth of cut), the BHA's and the elements' axial rows
     (each element's friction against the resultant velocity with its node's speed and friction torque held from
-    the last wave step), the block; the held scalars (block velocity, autodriller integral, the sweep) have zero
+    the last wave step, and its dynamic friction mu_i N_i ``cap`` (N,) [N] held from the step's start,
+    wave_axial_capacity), the block; the held scalars (block velocity, autodriller integral, the sweep) have zero
     rate, and the cut surface and the lengthening after them are not integrated (integrate.advance holds them).
     The torsional nodes are solved by wave_step."""
     n = int(p[R.P_NEL])
@@ -635,9 +654,9 @@ def rhs_wave_axial(s, u, p, ds, o):
     hook = AX.hook_load(s, p, sa, pa, n)
     ta_above = hook
     for i in range(n):
-        ta_below, f_ext, cap_f = AX.element_load(s, p, sa, am, n, i, ta_above)
+        ta_below, f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)
         va = s[sa + n + i]
-        ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap_f, p[ac + i], rtj, band,
+        ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap[i], p[ac + i], rtj, band,
                                tau, rho_s, vwp)
         ds[sa + i] = va
         ds[sa + n + i] = (f_ext - ra) / p[am + i]
@@ -681,12 +700,12 @@ def wave_cells_restore(s, p, ad, au, slot):
 
 
 @njit
-def wave_step(s, p, dt, ad, au, slot):
+def wave_step(s, p, dt, ad, au, slot, cap):
     """After the RK4 step of the top drive and the BHA (and of the axial string's rows): send their waves, solve
-    every node (node_solve; with the axial string node_solve_axial, the friction's capacity from the element's
-    tension and its direction from the element's axial speed at the step's end) and send its waves into the cells
-    ``slot`` that wave_arrivals read, integrate the node angles (trapezoid), keep the frictions and torques, count
-    the step."""
+    every node (node_solve; with the axial string node_solve_axial, the friction's capacity ``cap`` (N,) [N] the
+    one the RK4 stages held, of the step's start (wave_axial_capacity), its direction from the element's axial
+    speed at the step's end; without it ``cap`` is not read) and send its waves into the cells ``slot`` that
+    wave_arrivals read, integrate the node angles (trapezoid), keep the frictions and torques, count the step."""
     n = int(p[R.P_NEL])
     pw = int(p[R.P_WAVE])
     z, cells = p[pw], int(p[pw + 1])
@@ -703,7 +722,7 @@ def wave_step(s, p, dt, ad, au, slot):
     sa = axial_start(p)
     am = pa + AX.N_AX_SCALAR_PARAM
     ac = am + 3 * n + 1
-    ta_above = AX.hook_load(s, p, sa, pa, n) if pa != 0 else 0.0  # the hook's tension
+    hook = AX.hook_load(s, p, sa, pa, n) if pa != 0 else 0.0  # the hook's tension
     s[d0 + slot[0]] = s[R.S_WTD] - au[0]
     s[u0 + slot[n]] = s[R.S_W] - ad[n]
     s[sw + WS_FR + n] = z * (s[R.S_WTD] - 2.0 * au[0])
@@ -713,16 +732,18 @@ def wave_step(s, p, dt, ad, au, slot):
         c = p[oc + i]
         edge = abs(element_fluid(band_w, c, p))
         if pa != 0:  # the axial string: the node's friction against its resultant sliding velocity (MODEL.md 9.9)
-            ta_below, f_ext, cap_f = AX.element_load(s, p, sa, am, n, i, ta_above)
+            cap_f = cap[i]
             va = s[sa + n + i]
             wf = ad[i] + au[i + 1]
             cap_t = -1.0  # sliding axially (or loaded beyond the whole static capacity): the node is not held
             if abs(va) < band and abs(z2 * wf) <= rtj * rho_s * cap_f + edge:  # held axially: the torsion may
-                # take what the axial hold leaves of rho_s mu N
+                # take what the axial hold leaves of rho_s mu N; the springs' force only here (the tensions of
+                # the element's two springs, as the chain of them in rhs_wave_axial computes them)
+                ta_above = hook if i == 0 else p[am + n + i] * (s[sa + i] - s[sa + i - 1])
+                f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)[1]
                 fa_req = f_ext - p[ac + i] * va + p[am + i] * va / tau
                 cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))
             w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p)
-            ta_above = ta_below
         else:
             w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, rho_s, g, edge, newtonian, p)
         s[u0 + slot[i]] = w - ad[i]  # up into the segment above
@@ -738,7 +759,7 @@ def wave_step(s, p, dt, ad, au, slot):
     s[sw + WS_TZ] = total
 
 
-__all__ = ["P_EL", "axial_start", "lengthened_waves", "node_axial_resist", "node_solve_axial", "rhs_wave_axial", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
+__all__ = ["P_EL", "axial_start", "lengthened_waves", "node_axial_resist", "node_solve_axial", "rhs_wave_axial", "wave_axial_capacity", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
            "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves",
            "node_solve", "rhs_wave", "wave_arrivals", "wave_cells_restore", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
            "spring_torques", "state_size", "string_elements"]

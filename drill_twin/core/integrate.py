@@ -12,7 +12,8 @@ import numpy as np
 
 from . import axial as AX
 from ._jit import njit, prange
-from .distributed import N_WAVE_HEAD, WS_FR, axial_start, rhs, wave_arrivals, wave_cells_restore, wave_step
+from .distributed import (N_WAVE_HEAD, WS_FR, axial_start, rhs, rhs_wave_axial, wave_arrivals, wave_axial_capacity,
+                          wave_cells_restore, wave_step)
 from .drive_control import C_TMEAS, drive_inputs
 from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, O_WOB, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
                     S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, P_WAVE, finish_outputs)
@@ -31,23 +32,34 @@ def _stage(tmp, s, k, h, n, a0, a1):
         tmp[i] = s[i] + h * k[i]
 
 
+@njit(inline="always")
+def _rhs(s, u, p, ds, o, cap):
+    """distributed.rhs, except under the characteristics scheme with the axial string (``cap`` not empty): its rows
+    with the elements' friction capacities ``cap`` held over the step (distributed.wave_axial_capacity)."""
+    if cap.shape[0]:
+        rhs_wave_axial(s, u, p, ds, o, cap)
+    else:
+        rhs(s, u, p, ds, o)
+
+
 @njit
-def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, a0=0, a1=0):
+def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, a0, a1, cap):
     """Advance the first ``n`` entries of ``s`` and those in [``a0``, ``a1``) in place by one RK4 step of ``dt``
     [s] (all of them, except under the characteristics scheme, whose nodes are solved by distributed.wave_step and
-    whose held entries ``tmp`` already carries; with the axial string, [a0, a1) is its block).
+    whose held entries ``tmp`` already carries; with the axial string, [a0, a1) is its block and ``cap`` (N,) the
+    elements' friction capacities the stages hold, else ``cap`` is empty).
 
     ``o`` receives the outputs at the step's start, ``o2`` is scratch for those of the inner stages.
     """
     if int(p[P_MODE]) == MODE_SPEED:
         s[S_WTD] = u[U_SPEED]  # the kinematic drive turns at the commanded speed
-    rhs(s, u, p, k1, o)
+    _rhs(s, u, p, k1, o, cap)
     _stage(tmp, s, k1, 0.5 * dt, n, a0, a1)
-    rhs(tmp, u, p, k2, o2)
+    _rhs(tmp, u, p, k2, o2, cap)
     _stage(tmp, s, k2, 0.5 * dt, n, a0, a1)
-    rhs(tmp, u, p, k3, o2)
+    _rhs(tmp, u, p, k3, o2, cap)
     _stage(tmp, s, k3, dt, n, a0, a1)
-    rhs(tmp, u, p, k4, o2)
+    _rhs(tmp, u, p, k4, o2, cap)
     h6 = dt / 6.0
     for i in range(n):
         s[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -121,6 +133,10 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     ad = np.empty(n_el + 1)
     au = np.empty(n_el + 1)
     slot = np.empty(n_el + 1, dtype=np.int64)
+    # the elements' friction capacities mu_i N_i of the axial string on the lines, held over a step from its start
+    # (MODEL.md 9.9: the normal force held as the node speeds and frictions are; a function of the step's start, so
+    # that a run split into several calls is the same run)
+    cap = np.empty(n_el if a1 else 0)
     autodriller = pa != 0 and int(p[pa + AX.AP_MODE]) == AX.HOIST_AUTODRILLER
     for k in range(n_steps):
         for i in range(n_head):
@@ -137,9 +153,10 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
                 tmp[i] = s[i]
             if a1:
                 tmp[a1:] = s[a1:]
-        rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk, a0, a1)
+                wave_axial_capacity(s, p, cap)
+        rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk, a0, a1, cap)
         if waves:
-            wave_step(s, p, dt, ad, au, slot)
+            wave_step(s, p, dt, ad, au, slot, cap)
         if pa != 0:  # the blades cut the rock where they passed
             AX.sweep(s, p, sa, ss, pa, n_el, s[S_PHI])
         c[C_TMEAS] = o[O_TSURF]

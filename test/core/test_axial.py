@@ -378,14 +378,15 @@ def _axial_only_energy(s, p) -> float:
             - float(np.dot(grav, u)) - p[pa + AX.AP_GB] * zb)
 
 
-def _wave_axial_powers(s, u, p, sim, ds, o, z) -> tuple[float, float]:
+def _wave_axial_powers(s, u, p, sim, ds, o, z, cap) -> tuple[float, float]:
     """(power in: the line's into the BHA, the drawworks', Eq. 6's generalised force; power dissipated: the BHA's
     (test_friction._bha_terms) and its axial drag and bit force x v_b, every element's resisting axial force x v)
-    [W] at an RK4 stage state ``s`` of the characteristics scheme with the axial string (rhs_wave_axial's rows)."""
+    [W] at an RK4 stage state ``s`` of the characteristics scheme with the axial string (rhs_wave_axial's rows,
+    with the friction capacities ``cap`` held from the step's start, as integrate.advance holds them)."""
     from test_friction import _bha_terms
 
     n = N_EL_E
-    D.rhs(s, u, p, ds, o)
+    D.rhs_wave_axial(s, u, p, ds, o, cap)
     pa, mass, ka, grav, sa, b = _axial_layout(p)
     sw = R.N_STATE + 2 * n
     tension = ka * np.diff(np.concatenate(([s[b + AX.AS_ZBLK]], s[sa:sa + n], [s[b + AX.AS_ZB]])))
@@ -431,6 +432,7 @@ def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
     rows = np.r_[0:R.N_STATE, sa:ss]  # what the RK4 step integrates (the cut surface is held)
     ad, au, slot = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1, dtype=np.int64)
     ds, o, ue = np.zeros(s.shape[0]), np.zeros(R.N_OUT), np.zeros(R.N_INPUT)
+    cap = np.empty(n)  # the elements' mu N, held over each step from its start
 
     def energy(st):
         return z * dt * float(np.sum(st[d0:d0 + 2 * cells] ** 2)) + _bha_energy(st, sim) + _axial_only_energy(st, p)
@@ -442,13 +444,14 @@ def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
         DC.drive_inputs(s, u, p, c, dt, ue, True)
         AX.hoist_control(s, u[R.U_WOB], u[R.U_BLOCKV], p, sa, pa, n, dt)
         D.wave_arrivals(s, p, ad, au, slot)
+        D.wave_axial_capacity(s, p, cap)
         s[R.S_WTD] = ue[R.U_SPEED]  # the kinematic drive
         k, pows = [], []
         for a in (0.0, 0.5, 0.5, 1.0):
             st = s.copy()
             if k:
                 st[rows] = s[rows] + a * dt * k[-1][rows]
-            pows.append(_wave_axial_powers(st, ue, p, sim, ds, o, z))
+            pows.append(_wave_axial_powers(st, ue, p, sim, ds, o, z, cap))
             k.append(ds.copy())
             if a == 0.0:
                 surface_torque = o[R.O_TSURF]
@@ -456,7 +459,7 @@ def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
         s[rows] += dt / 6.0 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])[rows]
         work += dt / 6.0 * (pows[0][0] + 2 * pows[1][0] + 2 * pows[2][0] + pows[3][0])
         diss += dt / 6.0 * (pows[0][1] + 2 * pows[1][1] + 2 * pows[2][1] + pows[3][1])
-        D.wave_step(s, p, dt, ad, au, slot)
+        D.wave_step(s, p, dt, ad, au, slot, cap)
         w_td, w_el = s[R.S_WTD], s[R.N_STATE + n:R.N_STATE + 2 * n]
         work += z * dt * w_td * (w_td - 2.0 * au[0])  # into the top line
         diss += dt * float(np.dot(w_el, s[sw + D.WS_FR:sw + D.WS_FR + n] + p[oc:oc + n] * w_el))

@@ -263,7 +263,7 @@ def test_energy_balance_of_the_characteristics_scheme_through_stick_and_slip():
         # the BHA's RK4-integrated powers: what it received from the line and what it dissipated
         received = dt / 6.0 * (pows[0][0] + 2 * pows[1][0] + 2 * pows[2][0] + pows[3][0])
         diss += dt / 6.0 * (pows[0][1] + 2 * pows[1][1] + 2 * pows[2][1] + pows[3][1])
-        D.wave_step(s, p, dt, ad, au, slot)
+        D.wave_step(s, p, dt, ad, au, slot, np.empty(0))  # (no axial string: no capacities)
         w_td, w_el = s[R.S_WTD], s[R.N_STATE + n:R.N_STATE + 2 * n]
         work += z * dt * w_td * (w_td - 2.0 * au[0])  # into the top line: (w_td - g)^2 - g^2 per cell
         diss += dt * float(np.dot(w_el, s[sw + D.WS_FR:sw + D.WS_FR + n] + p[oc:oc + n] * w_el))
