@@ -593,12 +593,14 @@ def axial_start(p):
 
 
 @njit(inline="always")
-def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, vwp):
+def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, vwp, gone):
     """The resisting axial force [N] (the mud's drag + the wall friction) on the element of a node turning at ``w``
     [rad/s] with friction torque ``fr_t`` [N m] (both of the node's last solve), sliding axially at ``va`` [m/s]
     under the axial force ``f_ext`` [N] (springs + weight), mass ``m``, dynamic friction force ``cap_f`` = mu N [N],
     mud drag ``cax`` [N s/m]: the friction against the resultant velocity (w r_tj, va), inside the stick band the
-    force that holds it, the vector (fr_t / r_tj, axial) capped at rho_s mu N as in axial.resist2."""
+    force that holds it, the vector (fr_t / r_tj, axial) capped at rho_s mu N as in axial.resist2. ``gone`` [m/s]:
+    a sliding speed at or beyond which friction.sliding's |v|/v_w is >= WEAKENING_GONE for certain (>= 40 v_w
+    exactly)."""
     vt = w * rtj
     speed = math.sqrt(vt * vt + va * va)
     fla = cax * va
@@ -610,6 +612,8 @@ def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, 
         if mag <= cap:
             return fa_req + fla
         return fa_req * (cap / mag) + fla
+    if speed >= gone:  # sliding's mu_d = 1 exactly, without its division |v|/v_w (the same sum, bit for bit)
+        return fla + cap_f * va / speed
     return fla + cap_f * sliding(speed, rho_s, 1.0, vwp) * va / speed
 
 
@@ -649,6 +653,7 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
     am = pa + AX.N_AX_SCALAR_PARAM
     ac = am + 3 * n + 1
     band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
+    gone = WEAKENING_GONE * vwp * (1.0 + 1e-15)  # (above the product's rounding: >= 40 v_w exactly)
     wob, wc, doc = AX.bit_and_block_rows(s, p, sa, ss, pa, n, s[R.S_PHI], ds, band, tau, True)
     R.bha_rhs(s, u, p, z * (2.0 * s[sw + WS_ADN] - s[R.S_W]), 0.0, ds, o, wob, wc)
     hook = AX.hook_load(s, p, sa, pa, n)
@@ -657,7 +662,7 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
         ta_below, f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)
         va = s[sa + n + i]
         ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap[i], p[ac + i], rtj, band,
-                               tau, rho_s, vwp)
+                               tau, rho_s, vwp, gone)
         ds[sa + i] = va
         ds[sa + n + i] = (f_ext - ra) / p[am + i]
         ta_above = ta_below
@@ -718,6 +723,7 @@ def wave_step(s, p, dt, ad, au, slot, cap):
     vwp, band, tau = p[R.P_VWP], p[R.P_DV], p[R.P_TAU]
     g, band_w = rtj / vwp, band / rtj
     newtonian = int(p[R.P_FLUID]) == NEWTONIAN
+    edge_rheology = 0.0 if newtonian else abs(element_fluid(band_w, 0.0, p))  # (no c in a non-Newtonian torque)
     pa = int(p[R.P_AX])
     sa = axial_start(p)
     am = pa + AX.N_AX_SCALAR_PARAM
@@ -730,7 +736,7 @@ def wave_step(s, p, dt, ad, au, slot, cap):
     for i in range(n):
         w_old = s[w0 + i]
         c = p[oc + i]
-        edge = abs(element_fluid(band_w, c, p))
+        edge = abs(c * band_w) if newtonian else edge_rheology  # element_fluid's, without its mode read per node
         if pa != 0:  # the axial string: the node's friction against its resultant sliding velocity (MODEL.md 9.9)
             cap_f = cap[i]
             va = s[sa + n + i]
