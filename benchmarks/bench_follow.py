@@ -39,14 +39,15 @@ def accuracy(drilling_s: float, figure: str | None, only_figure: bool = False) -
         truth = None
         for rate in (10.0,) if only_figure else (10.0, 1.0):
             t0, c0 = time.perf_counter(), time.process_time()
-            truth, est, _ = follow_case(case, drilling_s, rate, truth=truth)
+            truth, est, follower = follow_case(case, drilling_s, rate, truth=truth)
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             sc = score(truth, est, start)
             print(f"{label}, {rate:g} Hz: {_fmt(sc)} [{wall:.0f} s wall, {cpu:.0f} s CPU]", flush=True)
             if figure and case.rpm == STICK_SLIP_RPM and rate == 10.0:
                 from drill_twin.follow.report import plot
 
-                plot(figure, [e for e in est if e.t_s >= start], ["pipe"], truth=truth,
+                plot(figure, [e for e in est if e.t_s >= start], [iv.name for iv in follower.ensemble.intervals],
+                     truth=truth,
                      title=f"stick-slip, {STICK_SLIP_RPM:g} rpm, 10 Hz rig data: hidden friction {case.friction:g}, hidden mud; "
                      f"bit RMS error {100 * sc.bit_rms_fraction:.0f} % of the rotary speed")
                 print(f"wrote {figure}")

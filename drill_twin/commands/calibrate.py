@@ -83,7 +83,10 @@ def _summary(follower, estimates, names, n_samples: int) -> None:
     print(f"{n_samples} samples, {len(estimates)} estimates over {estimates[0].t_s:.1f} .. {last.t_s:.1f} s")
     for k, name in enumerate(names):
         mu, sd = last.friction[k], last.friction_std[k]
-        print(f"friction factor {name}: {mu:.3f} (band {mu - BAND_SIGMAS * sd:.3f} .. {mu + BAND_SIGMAS * sd:.3f})")
+        seen = "" if follower.ensemble.observed[k] else (" (not observed: no wall force in this interval while "
+                                                          "rotating; the prior)")
+        print(f"friction factor {name}: {mu:.3f} (band {mu - BAND_SIGMAS * sd:.3f} .. {mu + BAND_SIGMAS * sd:.3f})"
+              f"{seen}")
     print(f"bit speed at the end: {last.bit_speed_rad_s:.2f} +/- {BAND_SIGMAS * last.bit_speed_std_rad_s:.2f} rad/s "
           f"(rotary {last.rotary_speed_rad_s:.2f} rad/s)")
     v = last.vibration

@@ -46,17 +46,27 @@ class FrictionInterval:
 
 
 def friction_intervals(cfg: Config) -> tuple[FrictionInterval, ...]:
-    """The intervals whose friction factors are estimated: today one, the whole pipe, whose factor is given to both
-    ``pipe.friction_cased`` and ``pipe.friction_open_hole`` (the twin splits them at ``well.casing_shoe_md_m``).
-
-    One interval per factor (cased above the shoe, open hole below) is the next step: this function returns them
-    and :func:`prior_friction` their configured values; the members' unit profiles then need one per interval."""
-    return (FrictionInterval("pipe", 0.0, cfg.pipe.length_m),)
+    """The intervals whose friction factors are estimated, those the twin's torque-drag splits at
+    ``well.casing_shoe_md_m``: ``cased`` above the shoe and ``open_hole`` below it (one of them if the shoe is at or
+    beyond an end of the pipe)."""
+    shoe, length = cfg.well.casing_shoe_md_m, cfg.pipe.length_m
+    if shoe <= 0.0:
+        return (FrictionInterval("open_hole", 0.0, length),)
+    if shoe >= length:
+        return (FrictionInterval("cased", 0.0, length),)
+    return FrictionInterval("cased", 0.0, shoe), FrictionInterval("open_hole", shoe, length)
 
 
 def prior_friction(cfg: Config, intervals: tuple[FrictionInterval, ...]) -> np.ndarray:
-    """Prior mean of each interval's friction factor (K,): the model's configured value."""
-    return np.full(len(intervals), cfg.pipe.friction_open_hole)
+    """Prior mean of each interval's friction factor (K,): the model's configured value (``pipe.friction_cased``,
+    ``pipe.friction_open_hole``)."""
+    return np.array([cfg.pipe.friction_cased if iv.name == "cased" else cfg.pipe.friction_open_hole
+                     for iv in intervals])
+
+
+#: An interval whose friction torque per unit factor is below this fraction of the whole string's is not observed by
+#: the surface torque (a vertical cased hole: no wall force while rotating): its factor stays at its prior.
+OBSERVED_FRACTION = 0.01
 
 
 def unit_profiles(cfg: Config, intervals: tuple[FrictionInterval, ...], wob_n: float | None = None) -> np.ndarray:
@@ -165,12 +175,16 @@ class Ensemble:
         self.intervals = friction_intervals(self.cfg)
         self.friction_max = stable_friction_max(self.cfg, s.friction_min, s.friction_max)
         self.unit = unit_profiles(self.cfg, self.intervals)
+        total = float(self.unit.sum())
+        #: whether the surface torque sees each factor (OBSERVED_FRACTION of the friction torque per unit factor)
+        self.observed = self.unit.sum(axis=1) > OBSERVED_FRACTION * max(total, 1e-300)
         self.profile_wob_n = self.cfg.bit.wob_n  # the WOB [N] the unit profiles are made at
         self.n_el = self.unit.shape[1]
         self._rng = np.random.default_rng(s.seed)
         prior = prior_friction(self.cfg, self.intervals)
         self.mu = np.clip(prior + s.friction_prior_std * self._rng.standard_normal((s.members, prior.size)),
                           s.friction_min, self.friction_max)
+        self.mu[:, ~self.observed] = prior[~self.observed]  # not seen by the torque: held at the prior (friction())
         sim = Simulator(replace_dotted(self.cfg, {"sim.initial_state": "rest"}))
         speed = max(0.0, float(speed_rad_s))
         s0, u0, p0, c0 = sim.kernel_arrays()
@@ -246,8 +260,8 @@ class Ensemble:
         self.t_s += k * self.dt
         walk = self.settings.friction_walk_per_sqrt_s * math.sqrt(k * self.dt)
         if walk > 0.0:
-            new = np.clip(self.mu + walk * self._rng.standard_normal(self.mu.shape), self.settings.friction_min,
-                          self.friction_max)
+            step = walk * self._rng.standard_normal(self.mu.shape) * self.observed
+            new = np.clip(self.mu + step, self.settings.friction_min, self.friction_max)
             self._shift_twist(new - self.mu)
             self.mu = new
         self._apply_friction()
@@ -309,6 +323,7 @@ class Ensemble:
             var_x = np.einsum("ij,ij->j", dx, dx) / (h.size - 1)
             gain = cov / var_h * shrinkage(cov**2 / np.maximum(var_x * var_h, 1e-300), h.size)
             gain[self.mu.shape[1]:-self.history.shape[1]] *= s.state_gain
+            gain[:self.mu.shape[1]] *= self.observed  # (an unobserved factor's correlation is sampling noise)
             x = x + np.outer(inc, gain)
             k, n = self.mu.shape[1], self.n_el + 1
             new = np.clip(x[:, :k], s.friction_min, self.friction_max)
@@ -343,7 +358,7 @@ class Ensemble:
         self._vb[worst] = self._vb[best]
         self.mu[worst] = self.mu[best]
         jitter = np.zeros_like(self.mu)
-        jitter[worst] = 0.1 * s.friction_prior_std * self._rng.standard_normal(self.mu[worst].shape)
+        jitter[worst] = 0.1 * s.friction_prior_std * self._rng.standard_normal(self.mu[worst].shape) * self.observed
         new = np.clip(self.mu + jitter, s.friction_min, self.friction_max)
         self._shift_twist(new - self.mu)
         self.mu = new
@@ -365,8 +380,10 @@ class Ensemble:
         return float(w.mean()), float(w.std(ddof=1))
 
     def friction(self) -> tuple[np.ndarray, np.ndarray]:
-        """Ensemble mean and standard deviation (K,) of the friction factors."""
-        return self.mu.mean(axis=0), self.mu.std(axis=0, ddof=1)
+        """Ensemble mean and standard deviation (K,) of the friction factors; an interval the torque does not see
+        (``observed`` false) keeps its prior mean and standard deviation."""
+        return self.mu.mean(axis=0), np.where(self.observed, self.mu.std(axis=0, ddof=1),
+                                              self.settings.friction_prior_std)
 
     def surface_torque(self) -> tuple[float, float]:
         """Ensemble mean and standard deviation of the predicted surface torque [N m]."""
@@ -381,5 +398,5 @@ class Ensemble:
         return out[:, V.OUT_REGIME].astype(int)
 
 
-__all__ = ["Ensemble", "FrictionInterval", "Innovation", "friction_intervals", "model_config", "prior_friction",
+__all__ = ["Ensemble", "FrictionInterval", "Innovation", "OBSERVED_FRACTION", "friction_intervals", "model_config", "prior_friction",
            "shrinkage", "unit_profiles"]

@@ -71,7 +71,7 @@ def plot(path: str | Path, estimates: Sequence[Estimate], intervals: Sequence[st
         ax[2].fill_between(t, mu - BAND_SIGMAS * s, mu + BAND_SIGMAS * s, color=f"C{2 + k}", alpha=0.3, lw=0)
         ax[2].plot(t, mu, color=f"C{2 + k}", label=f"friction factor, {name}")
     if truth is not None:
-        ax[2].axhline(truth.cfg.pipe.friction_open_hole, color="k", lw=0.8, ls="--", label="true")
+        ax[2].axhline(truth.cfg.pipe.friction_open_hole, color="k", lw=0.8, ls="--", label="true (open hole)")
     ax[2].set_ylabel("friction factor [-]")
     ax[2].set_xlabel("time [s]")
     for a in ax:

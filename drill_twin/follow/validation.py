@@ -96,7 +96,9 @@ def score(truth: Truth, estimates: list[Estimate], after_s: float) -> Score:
     w_true = np.interp(t[keep], truth.t_s, truth.bit_speed_rad_s)
     last = estimates[-1]
     speed = float(truth.cfg.drive.rotary_speed_rpm * RPM)
-    return Score(truth.cfg.pipe.friction_open_hole, float(last.friction[0]), float(last.friction_std[0]),
+    # the open hole's factor (the last interval): the cased hole above the shoe of the validation's wells is
+    # vertical, without wall force, and its factor is not observed (ensemble.friction_intervals)
+    return Score(truth.cfg.pipe.friction_open_hole, float(last.friction[-1]), float(last.friction_std[-1]),
                  float(np.sqrt(np.mean((w - w_true) ** 2))), speed, float(np.mean(np.abs(w - w_true) <= 2 * sd)),
                  truth.stick_slip, last.stick_slip)
 

@@ -67,14 +67,18 @@ def torque_message(est: Any) -> Vector3Stamped:
     return m
 
 
-def friction_message(est: Any, intervals: Any, hardware_id: str) -> DiagnosticArray:
+def friction_message(est: Any, intervals: Any, hardware_id: str, observed: Any = None) -> DiagnosticArray:
+    """One status per friction interval; ``observed`` (K,) false: the surface torque does not see the interval (no
+    wall force while rotating), its factor is the prior's (WARN, "not observed")."""
     statuses = []
     for k, iv in enumerate(intervals):
         mu, sd = float(est.friction[k]), float(est.friction_std[k])
-        band = f"{mu:.3f} ± {BAND_SIGMAS * sd:.3f}"
+        seen = True if observed is None else bool(observed[k])
+        band = f"{mu:.3f} ± {BAND_SIGMAS * sd:.3f}" + ("" if seen else " (not observed: the prior)")
         values = {"friction": mu, "std": sd, "lo": mu - BAND_SIGMAS * sd, "hi": mu + BAND_SIGMAS * sd,
-                  "md_top_m": iv.md_top_m, "md_bottom_m": iv.md_bottom_m}
-        statuses.append(C.status_message(f"rig_follower: friction {iv.name}", _OK, band, hardware_id, values))
+                  "md_top_m": iv.md_top_m, "md_bottom_m": iv.md_bottom_m, "observed": 1.0 if seen else 0.0}
+        statuses.append(C.status_message(f"rig_follower: friction {iv.name}", _OK if seen else _WARN, band,
+                                         hardware_id, values))
     return C.diagnostics_message(statuses, stamp_of(est.t_s))
 
 
@@ -89,10 +93,10 @@ def vibration_message(est: Any, hardware_id: str) -> DiagnosticArray:
     return C.diagnostics_message([status], stamp_of(est.t_s))
 
 
-def estimate_messages(est: Any, intervals: Any, hardware_id: str) -> dict[str, Any]:
-    """Every ``estimate/*`` message of one estimate, by topic."""
+def estimate_messages(est: Any, intervals: Any, hardware_id: str, observed: Any = None) -> dict[str, Any]:
+    """Every ``estimate/*`` message of one estimate, by topic (``observed``: friction_message's)."""
     return {"estimate/bit_angular_velocity": bit_speed_message(est),
-            "estimate/friction": friction_message(est, intervals, hardware_id),
+            "estimate/friction": friction_message(est, intervals, hardware_id, observed),
             "estimate/vibration_state": vibration_message(est, hardware_id),
             "estimate/surface_torque": torque_message(est)}
 

@@ -79,9 +79,10 @@ class RigFollowerNode(Node):
         took = time.monotonic() - start
         self._busy_s += took
         self._max_update_s = max(self._max_update_s, took)
-        intervals = self.follower.ensemble.intervals if self.follower.ensemble else ()
+        ens = self.follower.ensemble
+        intervals, observed = (ens.intervals, ens.observed) if ens else ((), None)
         for est in estimates:
-            for topic, msg in F.estimate_messages(est, intervals, self._hw).items():
+            for topic, msg in F.estimate_messages(est, intervals, self._hw, observed).items():
                 self._pubs[topic].publish(msg)
             self._published += 1
 

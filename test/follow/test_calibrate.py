@@ -54,14 +54,14 @@ def test_csv_in_oilfield_units_gives_estimates_csv_and_plot(tmp_path, rows, caps
     out, png = tmp_path / "est.csv", tmp_path / "est.png"
     assert main(["calibrate", str(log), "--columns", str(cmap), "--out", str(out), "--plot", str(png), *SMALL]) == 0
     text = capsys.readouterr().out
-    assert "friction factor pipe:" in text and "wrote" in text
+    assert "friction factor open_hole:" in text and "wrote" in text
     with open(out) as fh:
         table = list(csv.DictReader(fh))
     assert len(table) >= 150 and png.stat().st_size > 10_000  # 20 s at 10 Hz, less the 2-s smoother lag
     last = table[-1]
     assert float(last["bit_speed_lo_rad_s"]) <= float(last["bit_speed_rad_s"]) <= float(last["bit_speed_hi_rad_s"])
     assert abs(float(last["bit_speed_rad_s"]) - 120 * RPM) < 1.5  # steady rotation: the bit turns with the surface
-    assert all(math.isfinite(float(r["friction_pipe"])) for r in table)
+    assert all(math.isfinite(float(r["friction_open_hole"])) for r in table)
     # the policy of every writing verb: an existing output is refused without --force
     assert main(["calibrate", str(log), "--columns", str(cmap), "--out", str(out), *SMALL]) == 2
     assert "exists" in capsys.readouterr().err
@@ -95,7 +95,7 @@ def test_mcap_of_the_twin_is_calibrated(tmp_path, capsys):
     assert names == {"rotary_speed", "surface_torque"} and len(samples) == 2 * 160
     capsys.readouterr()
     assert main(["calibrate", str(run), *SMALL]) == 0
-    assert "friction factor pipe:" in capsys.readouterr().out
+    assert "friction factor open_hole:" in capsys.readouterr().out
 
 
 def test_bad_follow_setting_and_missing_log_are_one_line_errors(tmp_path, capsys):

@@ -25,7 +25,7 @@ def test_element_friction_is_the_factor_times_the_unit_profile():
     unit = unit_profiles(cfg, friction_intervals(cfg))
     for mu in (0.15, 0.3, 0.45):
         c = replace_dotted(cfg, {"pipe.friction_cased": mu, "pipe.friction_open_hole": mu})
-        np.testing.assert_allclose(mu * unit[0], element_friction(c, c.bit.wob_n), rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(mu * unit.sum(axis=0), element_friction(c, c.bit.wob_n), rtol=1e-12, atol=1e-9)
 
 
 def test_quasi_static_twist_matches_the_kernels_steady_state():
@@ -40,7 +40,7 @@ def test_quasi_static_twist_matches_the_kernels_steady_state():
         n = int(p[R.P_NEL])
         angles.append(np.append(st[R.N_STATE:R.N_STATE + n], st[R.S_PHI]) - st[R.S_TD])
     k = p[D.offsets(n)[1]:D.offsets(n)[1] + n + 1]
-    twist = twist_per_friction(unit, k)[0]
+    twist = twist_per_friction(unit, k).sum(axis=0)  # both intervals' factors moved together
     np.testing.assert_allclose(angles[1] - angles[0], 0.05 * twist, rtol=2e-3, atol=1e-6)
 
 
@@ -54,13 +54,14 @@ def test_one_update_pulls_the_friction_toward_a_consistent_torque():
     cfg = replace_dotted(Config(), {"drive.rotary_speed_rpm": 120.0, "pipe.friction_cased": 0.3, "pipe.friction_open_hole": 0.3})
     ens = Ensemble(cfg, SMALL, 0.0, 4 * np.pi)
     ens.predict(0.5, 4 * np.pi)
-    mu0 = ens.mu[:, 0].copy()
+    mu0 = ens.mu[:, -1].copy()  # the open hole's (the cased hole above the shoe is vertical: not observed)
     torque = ens.O[:, R.O_TSURF].copy()
     # the torque of the member with the lowest friction: the update must lower the mean friction
     target = float(torque[np.argmin(mu0)])
     inn = ens.update(target)
     assert inn.predicted_n_m == pytest.approx(float(torque.mean()))
-    assert ens.mu[:, 0].mean() < mu0.mean()
+    assert ens.mu[:, -1].mean() < mu0.mean()
+    assert np.all(ens.mu[:, 0] == 0.3) and not ens.observed[0] and ens.observed[-1]  # the cased: its prior
     assert np.all(np.isfinite(ens.S)) and np.all(ens.mu >= SMALL.friction_min)
 
 

@@ -79,9 +79,12 @@ def test_follows_rig_topics_and_reports_its_inputs(ros, truth):
         late = [m.twist.twist.angular.z for m in msgs[-30:]]
         assert all(abs(w - 4 * math.pi) < 2.0 for w in late), late  # the bit turns with the 120-rpm surface
         assert all_finite(msgs) and all_finite(fric.msgs()) and all_finite(vib.msgs())
-        st = fric.last().status[0]
-        values = {kv.key: float(kv.value) for kv in st.values}
+        cased, open_hole = fric.last().status  # one status per interval, split at the casing shoe
+        values = {kv.key: float(kv.value) for kv in open_hole.values}
         assert 0.02 <= values["friction"] <= 0.6 and values["std"] > 0 and values["md_bottom_m"] == 5000.0
+        assert values["observed"] == 1.0 and open_hole.level == DiagnosticStatus.OK
+        values = {kv.key: float(kv.value) for kv in cased.values}  # vertical above the shoe: no wall force
+        assert values["md_bottom_m"] == 2500.0 and values["observed"] == 0.0 and cased.level == DiagnosticStatus.WARN
         assert wait_until(lambda: diag_values(diag.msgs(), "rig_follower: inputs")[1].get(
             "surface_torque.rejected") == "1", 5.0)
         status, inputs = diag_values(diag.msgs(), "rig_follower: inputs")
