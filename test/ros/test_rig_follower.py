@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import os
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistWithCovarianceStamped, Vector3Stamped
@@ -98,5 +99,62 @@ def test_follows_rig_topics_and_reports_its_inputs(ros, truth):
         assert wait_until(lambda: "stale" in (diag_values(diag.msgs(), "rig_follower: inputs")[0] or
                                               status).message, 5.0)
         assert diag_values(diag.msgs(), "rig_follower: inputs")[0].level == DiagnosticStatus.ERROR
+    finally:
+        ros.remove(node)
+
+
+def test_a_recorded_twin_run_replayed_onto_rig_topics_is_followed(ros, tmp_path):
+    """Issue 20's "done when": a twin run with a friction factor (0.26) and a mud the follower is not told, recorded
+    to MCAP by `drill-twin simulate`, replayed onto rig/* (its drive/joint_states as rotary speed and surface torque,
+    read by follow.logs.read_mcap, at the log's 10 Hz), followed live by the node: the open hole's factor within
+    0.02 of the truth with a band that covers it, the bit speed within 2 % of the rotary speed (smooth rotation)."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from drill_twin.cli import main
+    from drill_twin.core.params import TORSIONAL_MODEL
+    from drill_twin.follow.logs import read_mcap
+    from drill_twin.follow.validation import HIDDEN_MUD
+    from drill_twin.mcap_io import open_log
+
+    run = tmp_path / "twin.mcap"
+    hidden = {**TORSIONAL_MODEL, "sim.initial_state": "steady", "drive.rotary_speed_rpm": 150.0,
+              "pipe.friction_cased": 0.26, "pipe.friction_open_hole": 0.26, **HIDDEN_MUD,
+              "sim.output_rate_hz": 10.0, "string.output_rate_hz": 1.0}
+    sets = [a for k, v in hidden.items() for a in ("--set", f"{k}={v}")]
+    assert main(["simulate", "--duration", "60", "--out", str(run), "--no-progress", *sets]) == 0
+    samples = read_mcap(run)
+    truth_t, truth_w = [], []
+    with open_log(run) as log:
+        topic = next(t for t in log.topics if t.endswith("drive/joint_states"))
+        for m in log.messages([topic]):
+            js = deserialize_message(m.cdr, JointState)
+            truth_t.append(js.header.stamp.sec + 1e-9 * js.header.stamp.nanosec)
+            truth_w.append(js.velocity[list(js.name).index("bit")])
+    truth_t = [t - truth_t[0] for t in truth_t]
+    model = replace_dotted(Config(), {"drive.rotary_speed_rpm": 150.0})  # the rig's nominal: friction 0.25/0.30
+    node = ros.add(RigFollowerNode(model, FollowSettings(members=12), context=ros.context, namespace=NS + "_log"))
+    try:
+        pubs = {n: ros.probe.create_publisher(Vector3Stamped, f"{NS}_log/rig/{n}", 2000)
+                for n in ("rotary_speed", "surface_torque")}
+        bit = Collector(ros.probe, TwistWithCovarianceStamped, f"{NS}_log/estimate/bit_angular_velocity")
+        fric = Collector(ros.probe, DiagnosticArray, f"{NS}_log/estimate/friction")
+        assert wait_until(lambda: pubs["surface_torque"].get_subscription_count() > 0, 5.0)
+        for _, name, stamp, value in samples:
+            pubs[name].publish(vec(2000.0 + stamp, value))
+        last = samples[-1][2] - 2.5  # the smoother's lag and the reorder window: estimates up to about here
+        assert wait_until(lambda: bit.msgs() and bit.msgs()[-1].header.stamp.sec - 2000 >= last - 1.0, 60.0), \
+            f"{len(bit.msgs())} bit-speed estimates"
+        open_hole = fric.last().status[-1]
+        values = {kv.key: float(kv.value) for kv in open_hole.values}
+        err = values["friction"] - 0.26
+        msgs = [m for m in bit.msgs() if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec - 2000.0 > 20.0]
+        t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec - 2000.0 for m in msgs])
+        w = np.array([m.twist.twist.angular.z for m in msgs])
+        rms = float(np.sqrt(np.mean((w - np.interp(t, truth_t, truth_w)) ** 2))) / (150.0 * math.pi / 30.0)
+        print(f"live from the log: friction {values['friction']:.4f} ± {values['hi'] - values['friction']:.4f} "
+              f"(error {err:+.4f}), bit speed RMS {100 * rms:.2f} % over {len(msgs)} estimates")
+        assert abs(err) <= 0.02 and values["lo"] <= 0.26 <= values["hi"], values
+        assert rms <= 0.02
     finally:
         ros.remove(node)
