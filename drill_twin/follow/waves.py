@@ -40,6 +40,11 @@ PERIOD_RANGE_S = (1.0, 12.0)
 MIN_CORRELATION = 0.5
 
 
+def _recent_period(t: np.ndarray) -> float:
+    """A channel's recent sample period [s]: the median of its last 50 intervals (stamps ``t``, ascending)."""
+    return float(np.median(np.diff(t[-min(len(t), 50):])))
+
+
 class WaveObserver:
     """Bit speed [rad/s] and its sensor-noise standard deviation from the rig's surface samples."""
 
@@ -70,7 +75,7 @@ class WaveObserver:
             return None
         t = np.fromiter((s[0] for s in buf), float, len(buf))
         v = np.fromiter((s[1] for s in buf), float, len(buf))
-        period = float(np.median(np.diff(t[-min(len(t), 50):])))
+        period = _recent_period(t)
         i = np.clip(np.searchsorted(t, times), 1, len(t) - 1)
         out = np.interp(times, t, v)
         bad = (times < t[0]) | (times > t[-1]) | ((t[i] - t[i - 1] > BRACKET_PERIODS * period) & (times > t[0]))
@@ -82,8 +87,7 @@ class WaveObserver:
         buf = self._samples["surface_torque"]
         if len(buf) < 3:
             return None
-        t = np.fromiter((s[0] for s in buf), float, len(buf))
-        return float(np.median(np.diff(t[-min(len(t), 50):])))
+        return _recent_period(np.fromiter((s[0] for s in buf), float, len(buf)))
 
     def raw_bit_speed(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """(w_bit [rad/s], the standard deviation the sensor noises give it [rad/s]) at each of ``times``, NaN
@@ -100,11 +104,11 @@ class WaveObserver:
         st2 = np.maximum(s.torque_noise_fraction * np.abs(t2), s.torque_noise_floor_n_m) / z
         return w, 0.5 * np.sqrt(2.0 * sw * sw + st1 * st1 + st2 * st2)
 
-    def median_half_width(self) -> int:
+    def median_half_width(self, period: float | None = None) -> int:
         """Samples on each side of the running median: follow.bit_speed_median_s / 2 in sample periods of the
-        surface torque, within what follow.smoother_lag_s leaves after the wave travel (the median needs the data
-        that far beyond t + tau)."""
-        period = self.sample_period_s()
+        surface torque (``period`` [s], default sample_period_s()), within what follow.smoother_lag_s leaves after
+        the wave travel (the median needs the data that far beyond t + tau)."""
+        period = self.sample_period_s() if period is None else period
         if not period or period <= 0.0:
             return 0
         half = min(0.5 * self.settings.bit_speed_median_s, max(0.0, self.settings.smoother_lag_s - self.tau_s))
@@ -118,9 +122,9 @@ class WaveObserver:
         sample period; those in a gap left out) removes the sensors' white noise and keeps the slip's fronts, where
         a running mean smears them (FOLLOW.md 1). Its standard deviation: the samples' times sqrt(pi / 2n), the
         median's large-sample efficiency against n independent samples."""
-        m = self.median_half_width()
-        period = self.sample_period_s() if m else 0.0
-        times = t_s + period * np.arange(-m, m + 1)
+        period = self.sample_period_s()
+        m = self.median_half_width(period)
+        times = t_s + (period if m else 0.0) * np.arange(-m, m + 1)
         raw = self.raw_bit_speed(times)
         if raw is None or not np.isfinite(raw[0][m]):
             return None
