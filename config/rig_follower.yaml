@@ -149,6 +149,12 @@
       smoother_lag_s: 2.0  # the bit speed is estimated this long in the past, with the torque measured since (the surface sees the bit one wave travel, 1.6 s on 5000 m, later; 0 = a filter estimate of now); a finite value in [0, 10] s
       bit_speed_method: waves  # waves = the surface's speed and torque carried down the string's characteristics to the bit (needs follow.smoother_lag_s >= the wave travel time; the ensemble where data are missing) | ensemble = the members' mean (docs/FOLLOW.md 1); one of 'waves', 'ensemble'
       bit_speed_median_s: 0.5  # window of the running median over the waves' bit speed (removes the sensors' white noise, keeps the slip's fronts; within what follow.smoother_lag_s leaves after the wave travel; 0 = none; docs/FOLLOW.md 1); a finite value in [0, 10] s
+      trip_max_rotary_speed_rad_s: 0.1  # below this rotary speed, with the bit depth moving, the string trips and the hook load observes the friction (docs/FOLLOW.md 1); a finite value in [0, 10] rad/s
+      trip_min_speed_m_s: 0.05  # the bit depth's rate that makes a trip (picking up: shallower; slacking off: deeper); a finite value in [0.001, 10] m/s
+      trip_rate_window_s: 1.0  # the bit depth's rate is taken over this long; a finite value in [0.05, 60] s
+      trip_min_s: 5.0  # a trip's phase (picking up or slacking off) gives its mean hook load once it lasted this long; a finite value in [0.1, 600] s
+      hook_noise_fraction: 0.01  # hook-load sensor noise, fraction of the reading; a finite value in [0, 1]
+      hook_model_error_fraction: 0.02  # the soft string's model error of a pick-up minus slack-off hook load, fraction of it (1.2 % against the axial twin, MODEL.md 9.7; docs/FOLLOW.md 1); a finite value in [0, 1]
       output_rate_hz: 10.0  # rate of the estimates (the ensemble is stepped in slots of this period, whatever the data rate); a finite value in [1, 100] Hz
       reorder_window_s: 0.5  # samples are held this long (stamp time) to put out-of-order ones back in order; older arrivals are late and dropped; a finite value in [0, 10] s
       gap_s: 2.5  # a surface-torque gap longer than this is reported (the ensemble predicts through it, its band widening); a finite value in [0.05, 600] s

@@ -151,7 +151,8 @@ def model_config(cfg: Config, s: FollowSettings) -> Config:
 
 @dataclass(frozen=True)
 class Innovation:
-    """One update: measured and predicted surface torque [N m], predicted spread and observation error [N m]."""
+    """One update: measured and predicted surface torque [N m], predicted spread and observation error [N m] (of a
+    tripping hook load, update_friction: the same in N)."""
 
     t_s: float
     measured_n_m: float
@@ -331,6 +332,30 @@ class Ensemble:
             self.mu = new
             self.S[:, self._speeds] = x[:, k:k + n]
             self.history[:] = x[:, k + n:]
+            self._apply_friction()
+            self._surface_torque()
+        return innovation
+
+    def update_friction(self, h: np.ndarray, measured: float, r: float, column: int = -1) -> Innovation:
+        """Assimilate one observation of the friction factor ``column`` alone: ``h`` (members,) each member's
+        prediction of it, ``measured`` the reading, ``r`` its error (same unit; a tripping hook load,
+        tripping.TrippingObserver). EAKF as :meth:`update`, on that factor only (the state is not touched: the
+        observation says nothing about the speeds), the angles moved by the quasi-static twist of the change."""
+        hm = float(h.mean())
+        dh = h - hm
+        var_h = float(dh @ dh) / (h.size - 1)
+        innovation = Innovation(self.t_s, float(measured), hm, math.sqrt(max(var_h, 0.0)), r)
+        if var_h > 1e-12 and self.observed[column]:
+            var_a = 1.0 / (1.0 / var_h + 1.0 / r**2)
+            mean_a = var_a * (hm / var_h + measured / r**2)
+            inc = mean_a + math.sqrt(var_a / var_h) * dh - h
+            x = self.mu[:, column]
+            dx = x - x.mean()
+            gain = float(dx @ dh) / (h.size - 1) / var_h
+            new = self.mu.copy()
+            new[:, column] = np.clip(x + gain * inc, self.settings.friction_min, self.friction_max)
+            self._shift_twist(new - self.mu)
+            self.mu = new
             self._apply_friction()
             self._surface_torque()
         return innovation

@@ -25,6 +25,7 @@ from ..core.params import Config
 from .ensemble import Ensemble, Innovation
 from .settings import FollowSettings, validate_follow
 from .signals import RATE_RANGE_HZ, RigInputs
+from .tripping import TrippingObserver
 from .waves import WaveObserver
 
 INNOVATION_WINDOW = 100  # updates summarised on /diagnostics
@@ -77,15 +78,19 @@ class RigFollower:
         self._speed = math.nan
         self._torque = math.nan
         self._wob: float | None = None  # the latest measured WOB [N] (rig/wob), None before any
+        self._depth: tuple[float, float] | None = None  # the latest (t, bit depth [m]), None before any
         self._mu_window: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (t, posterior means, stds)
         self._next_out = math.nan
         self._t0 = math.nan  # stamp of the first rotary-speed sample: the start of the estimates
         self._speeds: deque[float] = deque(maxlen=int(round(self.settings.smoother_lag_s / self.slot_s)) + 1)
         self.innovations: deque[Innovation] = deque(maxlen=INNOVATION_WINDOW)
+        self.hook_innovations: deque[Innovation] = deque(maxlen=INNOVATION_WINDOW)  # tripping hook loads [N]
+        self.tripping: TrippingObserver | None = None  # made with the ensemble (its factors' range)
         self.updates = 0
         self.resampled = 0  # members replaced by resampling
         self._next_resample = math.inf
         self.torque_before_speed = 0  # torque samples released before any speed: nothing to drive the model
+        self.still_torques = 0  # torque samples not assimilated: the rotary stood still (FOLLOW.md 1)
         self.last_values: dict[str, float] = {}
         self.latest: Estimate | None = None
 
@@ -104,6 +109,11 @@ class RigFollower:
             if name == "rotary_speed":
                 if self.ensemble is None:
                     self.ensemble = Ensemble(self.cfg, self.settings, t, v)
+                    ens = self.ensemble
+                    self.tripping = TrippingObserver(self.cfg, self.settings, self.settings.friction_min,
+                                                     ens.friction_max, split=len(ens.intervals) > 1)
+                    if self._depth is not None:
+                        self.tripping.add_depth(*self._depth)
                     if self._wob is not None:
                         self.ensemble.set_wob(self._wob)
                     self._t0 = t
@@ -118,6 +128,9 @@ class RigFollower:
                     continue
                 self._advance(t, out)
                 self._torque = v
+                if not abs(self._speed) > self.settings.trip_max_rotary_speed_rad_s:
+                    self.still_torques += 1  # the rotary stands still: its torque holds the twist, no friction
+                    continue
                 self.innovations.append(self.ensemble.update(v))
                 self.updates += 1
                 rs = self.settings.resample_s
@@ -131,7 +144,25 @@ class RigFollower:
                     self.ensemble.set_wob(v)
             elif name == "bit_depth":
                 self._check_depth(v)
+                self._depth = (t, v)
+                if self.tripping is not None:
+                    self.tripping.add_depth(t, v)
+            elif name == "hook_load" and self.ensemble is not None:  # while tripping: the broomstick's observation
+                pair = self.tripping.add_hook(t, v, self._speed)
+                if pair is not None:
+                    self._drag_update(t, pair, out)
+        if flush and self.tripping is not None:
+            pair = self.tripping.flush()
+            if pair is not None:
+                self._drag_update(self.ensemble.t_s, pair, out)
         return out
+
+    def _drag_update(self, t_s: float, pair: tuple[float, float], out: list[Estimate]) -> None:
+        """One pick-up / slack-off pair (tripping.TrippingObserver) assimilated into the open-hole factor."""
+        self._advance(t_s, out)
+        ens, measured = self.ensemble, pair[0]
+        h = self.tripping.drag_difference(ens.mu[:, -1])
+        self.hook_innovations.append(ens.update_friction(h, measured, self.tripping.obs_std(measured, pair[1])))
 
     def _advance(self, t_s: float, out: list[Estimate]) -> None:
         ens = self.ensemble

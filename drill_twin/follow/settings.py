@@ -64,6 +64,18 @@ class FollowSettings:
                                         "speed (removes the sensors' white noise, keeps the slip's fronts; within "
                                         "what follow.smoother_lag_s leaves after the wave travel; 0 = none; "
                                         "docs/FOLLOW.md 1)", live=False)
+    trip_max_rotary_speed_rad_s: float = setting(0.1, "rad/s", 0.0, 10.0, "below this rotary speed, with the bit "
+                                                 "depth moving, the string trips and the hook load observes the "
+                                                 "friction (docs/FOLLOW.md 1)")
+    trip_min_speed_m_s: float = setting(0.05, "m/s", 0.001, 10.0, "the bit depth's rate that makes a trip "
+                                        "(picking up: shallower; slacking off: deeper)")
+    trip_rate_window_s: float = setting(1.0, "s", 0.05, 60.0, "the bit depth's rate is taken over this long")
+    trip_min_s: float = setting(5.0, "s", 0.1, 600.0, "a trip's phase (picking up or slacking off) gives its mean "
+                                "hook load once it lasted this long")
+    hook_noise_fraction: float = setting(0.01, "-", 0.0, 1.0, "hook-load sensor noise, fraction of the reading")
+    hook_model_error_fraction: float = setting(0.02, "-", 0.0, 1.0, "the soft string's model error of a pick-up "
+                                               "minus slack-off hook load, fraction of it (1.2 % against the axial "
+                                               "twin, MODEL.md 9.7; docs/FOLLOW.md 1)")
     output_rate_hz: float = setting(10.0, "Hz", 1.0, 100.0, "rate of the estimates (the ensemble is stepped in "
                                     "slots of this period, whatever the data rate)", live=False)
     reorder_window_s: float = setting(0.5, "s", 0.0, 10.0, "samples are held this long (stamp time) to put "

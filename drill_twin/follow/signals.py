@@ -29,12 +29,13 @@ class ChannelSpec:
     doc: str
 
 
-#: The rig's surface signals. rotary_speed and wob drive the model, surface_torque corrects it; hook_load is
-#: accepted for the axial model to come; bit_depth is compared with the model's bit depth.
+#: The rig's surface signals. rotary_speed and wob drive the model, surface_torque corrects it, and so does
+#: hook_load while the string trips without rotation; bit_depth is compared with the model's bit depth and says
+#: whether the string trips (follow/tripping.py).
 CHANNELS: tuple[ChannelSpec, ...] = (
     ChannelSpec("rotary_speed", "rad/s", -5.0, 60.0, True, "top-drive rotary speed"),
     ChannelSpec("surface_torque", "N*m", -2e5, 5e5, True, "top-drive (surface) torque, positive drilling"),
-    ChannelSpec("hook_load", "N", 0.0, 2e7, False, "hook load (recorded, not used yet)"),
+    ChannelSpec("hook_load", "N", 0.0, 2e7, False, "hook load (tripping without rotation: the friction)"),
     ChannelSpec("wob", "N", 0.0, 2e6, False, "weight on bit from surface (imposed at the members' bit)"),
     ChannelSpec("bit_depth", "m", 0.0, 20000.0, False, "measured depth of the bit (checked against the model)"),
 )

@@ -78,4 +78,36 @@ def rig_samples(truth: Truth, rate_hz: float, *, torque_noise: float = 0.01, spe
     return out
 
 
-__all__ = ["RPM", "Truth", "rig_samples", "twin_truth"]
+#: A trip of the axial twin: the block driven by cmd/block_velocity, the rotary stopped, the bit 10 m off bottom.
+TRIP = {"hoist.mode": "block_velocity", "bit.model": "rgd", "bit.wob_n": 0.0, "sim.initial_state": "off_bottom",
+        "hoist.off_bottom_clearance_m": 10.0, "drive.rotary_speed_rpm": 0.0}
+
+
+def trip_samples(cfg: Config, phases: list[tuple[float, float]], rate_hz: float = 10.0, *, hook_noise: float = 0.01,
+                 seed: int = 0) -> tuple[list[tuple[float, str, float, float]], dict[str, np.ndarray]]:
+    """The axial twin ``cfg`` (with :data:`TRIP` applied by the caller) through ``phases`` of (block velocity
+    [m/s], positive = lowering; duration [s]): the rig's stream of rotary speed, surface torque, hook load (with
+    ``hook_noise`` x the reading) and bit depth at ``rate_hz``, in stamp order, and the truth's arrays (t, hook
+    load, bit depth, block velocity)."""
+    rng = np.random.default_rng(seed)
+    sim = Simulator(cfg)
+    every = max(1, int(round(1.0 / (rate_hz * cfg.sim.dt_s))))
+    out, rows = [], []
+    for velocity, duration in phases:
+        sim.set_commands(block_velocity_m_s=velocity)
+        for _ in range(int(round(duration * rate_hz))):
+            if not sim.step(every).ok:
+                raise ArithmeticError(f"the twin faulted at t = {sim.t_s:.3f} s: {sim.fault}")
+            snap = sim.snapshot()
+            t, o = sim.t_s, snap.outputs
+            depth = float(snap.drilling[0])
+            hook = float(o[R.O_HOOK])
+            rows.append((t, hook, depth, velocity))
+            out += [(t, "rotary_speed", t, float(snap.state[R.S_WTD])), (t, "surface_torque", t, float(o[R.O_TSURF])),
+                    (t, "hook_load", t, hook * (1.0 + hook_noise * rng.standard_normal())),
+                    (t, "bit_depth", t, depth)]
+    a = np.array(rows)
+    return out, {"t_s": a[:, 0], "hook_load_n": a[:, 1], "bit_depth_m": a[:, 2], "block_velocity_m_s": a[:, 3]}
+
+
+__all__ = ["RPM", "TRIP", "Truth", "rig_samples", "trip_samples", "twin_truth"]

@@ -117,3 +117,30 @@ def test_the_members_drill_with_the_measured_wob():
     assert np.all(np.abs(wob - 80e3) <= 0.1 * 80e3)  # the last sample's, noise 2 %
     assert f.ensemble.profile_wob_n > 70e3  # the friction profiles were rebuilt at the measured WOB
     assert abs(sc.friction_est - sc.friction_true) <= 0.02, sc
+
+
+def test_the_friction_from_a_trip_without_rotation():
+    """The broomstick: the axial twin picks up 25 s and slacks off 30 s at 0.3 m/s with the rotary stopped (friction
+    0.26 and the mud hidden; 1 % hook-load noise); the follower, set up with the nominal 0.30 and 1296 kg/m^3, takes
+    nothing from the still rotary's torque and gets the open hole's factor from the pair's hook loads within 0.02,
+    its band covering the truth. The pair's difference does not carry the unknown mud's buoyancy: one direction
+    alone would be off by the 1.3 % of weight that 84 kg/m^3 of mud makes (FOLLOW.md 1)."""
+    from drill_twin.core.params import Config
+    from drill_twin.core.settings import replace_dotted
+    from drill_twin.follow.follower import RigFollower
+    from drill_twin.follow.synthetic import TRIP, trip_samples
+    from drill_twin.follow.validation import HIDDEN_MUD
+
+    cfg = replace_dotted(Config(), {**TRIP, "pipe.friction_cased": 0.26, "pipe.friction_open_hole": 0.26,
+                                    **HIDDEN_MUD})
+    samples, tr = trip_samples(cfg, [(0.0, 3.0), (-0.3, 25.0), (0.3, 30.0), (0.0, 12.0)])
+    assert np.ptp(tr["bit_depth_m"]) > 3.0  # the bit moved both ways
+    f = RigFollower(replace_dotted(Config(), {"drive.rotary_speed_rpm": 0.0}), FollowSettings(members=12))
+    est = f.run(samples)
+    mu, sd = est[-1].friction[-1], est[-1].friction_std[-1]
+    print(f"trip: open hole {mu:.4f} ± {2 * sd:.4f} (truth 0.26); pairs {f.tripping.pairs}, "
+          f"phase means {f.tripping.means}, still torques {f.still_torques}")
+    assert f.tripping.pairs == 1 and f.updates == 0  # the still rotary's torque was not assimilated
+    assert abs(mu - 0.26) <= 0.02 and abs(mu - 0.26) <= 2 * sd
+    before = [e.friction[-1] for e in est if e.t_s < 55.0]
+    assert max(abs(m - 0.30) for m in before) < 0.03  # before the pair: the prior (random walk only)

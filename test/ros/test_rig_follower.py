@@ -71,7 +71,7 @@ def test_follows_rig_topics_and_reports_its_inputs(ros, truth):
         for _, name, stamp, value in samples:
             pubs[name].publish(vec(1000.0 + stamp, value))
         pubs["surface_torque"].publish(vec(1000.0 + samples[-1][2] + 0.05, math.nan))  # rejected, counted
-        pubs["hook_load"].publish(vec(1000.0 + 1.0, 1.2e6))  # accepted and reported, not used
+        pubs["hook_load"].publish(vec(1000.0 + 1.0, 1.2e6))  # accepted and reported; not used (the string turns)
         assert bit.wait_count(80, 30.0), f"{len(bit.msgs())} bit-speed estimates"
         msgs = bit.msgs()
         stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs]
