@@ -101,6 +101,21 @@ def estimate_messages(est: Any, intervals: Any, hardware_id: str, observed: Any 
             "estimate/surface_torque": torque_message(est)}
 
 
+def _trip_values(follower: Any) -> dict[str, Any]:
+    """The tripping observer's counts (follow/tripping.py) and its last pick-up / slack-off pair's innovation [N]."""
+    trip = follower.tripping
+    if trip is None:
+        return {}
+    out: dict[str, Any] = {"trip_direction": trip.direction or "none", "trip_pairs": trip.pairs,
+                           "trip_pick_up_samples": trip.samples["pick_up"],
+                           "trip_slack_off_samples": trip.samples["slack_off"]}
+    if follower.hook_innovations:
+        last = follower.hook_innovations[-1]
+        out.update({"trip_drag_measured_n": last.measured_n_m, "trip_drag_predicted_n": last.predicted_n_m,
+                    "trip_drag_normalized": last.normalized})
+    return out
+
+
 def diagnostics_statuses(follower: Any, now_s: float, timing: Mapping[str, float], hardware_id: str
                          ) -> list[DiagnosticStatus]:
     """/diagnostics of the follower: inputs (rates, gaps, late, stale), innovation statistics with where the bit
@@ -121,7 +136,9 @@ def diagnostics_statuses(follower: Any, now_s: float, timing: Mapping[str, float
                              "ok" if consistent else f"NIS {nis:.2f} outside 0.1-10: the model does not explain "
                              "the torque", hardware_id, {**st, "resampled": follower.resampled,
                                                         "bit_speed_source": follower.bit_speed_source or "n/a",
-                                                        "wave_estimates": follower.wave_estimates})
+                                                        "wave_estimates": follower.wave_estimates,
+                                                        "still_torques": follower.still_torques,
+                                                        **_trip_values(follower)})
     loop = C.status_message("rig_follower: timing", _OK, "ok", hardware_id, dict(timing))
     return [inputs, innov, loop]
 

@@ -95,6 +95,7 @@ def test_follows_rig_topics_and_reports_its_inputs(ros, truth):
         _, innov = diag_values(diag.msgs(), "rig_follower: innovation")
         assert int(innov["updates"]) > 50 and math.isfinite(float(innov["nis"]))
         assert innov["bit_speed_source"] == "waves" and int(innov["wave_estimates"]) > 50  # from the surface waves
+        assert innov["trip_direction"] == "none" and innov["trip_pairs"] == "0"  # turning: no trip
         # then the rig falls silent: stale, said on /diagnostics as an error
         assert wait_until(lambda: "stale" in (diag_values(diag.msgs(), "rig_follower: inputs")[0] or
                                               status).message, 5.0)
