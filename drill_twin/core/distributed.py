@@ -673,22 +673,52 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
 
 
 @njit
-def wave_arrivals(s, p, ad, au, slot):
+def wave_phases(s, p, phase):
+    """Each segment's ring position for the next step into ``phase`` (N+1, int): (step count + 1) mod its delay in
+    cells. :func:`wave_arrivals_at` reads it; integrate.advance keeps it from one step to the next by
+    :func:`next_wave_phases` (an increment and a wrap instead of an integer division per segment per step)."""
+    n = int(p[R.P_NEL])
+    pw = int(p[R.P_WAVE])
+    k1 = int(s[R.N_STATE + 2 * n + WS_K]) + 1
+    for j in range(n + 1):
+        phase[j] = k1 % int(p[pw + 2 + j])
+
+
+@njit(inline="always")
+def next_wave_phases(p, phase):
+    """``phase`` one step on: +1, wrapped at each segment's delay (the same as wave_phases after the step)."""
+    n = int(p[R.P_NEL])
+    pw = int(p[R.P_WAVE])
+    for j in range(n + 1):
+        q = phase[j] + 1
+        phase[j] = 0 if q == int(p[pw + 2 + j]) else q
+
+
+@njit
+def wave_arrivals_at(s, p, ad, au, slot, phase):
     """The waves arriving at the next step at each segment's bottom (``ad``, down-going) and top (``au``, up-going)
     (N+1 each) [rad/s], read from the cells ``slot`` (N+1, offsets in each direction's buffer: the slots wave_step
-    then fills); then the held boundary waves become the mean of their values at the step's ends."""
+    then fills) at the ring positions ``phase`` (:func:`wave_phases`); then the held boundary waves become the mean
+    of their values at the step's ends."""
     n = int(p[R.P_NEL])
     pw = int(p[R.P_WAVE])
     cells = int(p[pw + 1])
     sw = R.N_STATE + 2 * n
     d0 = sw + WS_FR + 2 * n + 1
-    k1 = int(s[sw + WS_K]) + 1
     for j in range(n + 1):
-        slot[j] = int(p[pw + 3 + n + j]) + k1 % int(p[pw + 2 + j])
+        slot[j] = int(p[pw + 3 + n + j]) + phase[j]
         ad[j] = s[d0 + slot[j]]
         au[j] = s[d0 + cells + slot[j]]
     s[sw + WS_AU0] = 0.5 * (s[sw + WS_AU0] + au[0])
     s[sw + WS_ADN] = 0.5 * (s[sw + WS_ADN] + ad[n])
+
+
+@njit
+def wave_arrivals(s, p, ad, au, slot):
+    """:func:`wave_arrivals_at` at the ring positions of the state's step count (one step, as a replica takes it)."""
+    phase = np.empty(int(p[R.P_NEL]) + 1, dtype=np.int64)
+    wave_phases(s, p, phase)
+    wave_arrivals_at(s, p, ad, au, slot, phase)
 
 
 @njit
@@ -767,5 +797,5 @@ def wave_step(s, p, dt, ad, au, slot, cap):
 
 __all__ = ["P_EL", "axial_start", "lengthened_waves", "node_axial_resist", "node_solve_axial", "rhs_wave_axial", "wave_axial_capacity", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
            "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves",
-           "node_solve", "rhs_wave", "wave_arrivals", "wave_cells_restore", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
+           "next_wave_phases", "node_solve", "rhs_wave", "wave_arrivals", "wave_arrivals_at", "wave_phases", "wave_cells_restore", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
            "spring_torques", "state_size", "string_elements"]

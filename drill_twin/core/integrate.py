@@ -12,8 +12,8 @@ import numpy as np
 
 from . import axial as AX
 from ._jit import njit, prange
-from .distributed import (N_WAVE_HEAD, WS_FR, axial_start, rhs, rhs_wave_axial, wave_arrivals, wave_axial_capacity,
-                          wave_cells_restore, wave_step)
+from .distributed import (N_WAVE_HEAD, WS_FR, axial_start, next_wave_phases, rhs, rhs_wave_axial, wave_arrivals_at,
+                          wave_axial_capacity, wave_cells_restore, wave_phases, wave_step)
 from .drive_control import C_TMEAS, drive_inputs
 from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, O_WOB, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
                     S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, P_WAVE, finish_outputs)
@@ -133,6 +133,9 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     ad = np.empty(n_el + 1)
     au = np.empty(n_el + 1)
     slot = np.empty(n_el + 1, dtype=np.int64)
+    phase = np.empty(n_el + 1, dtype=np.int64)  # the segments' ring positions, kept from step to step
+    if waves:
+        wave_phases(s, p, phase)
     # the elements' friction capacities mu_i N_i of the axial string on the lines, held over a step from its start
     # (MODEL.md 9.9: the normal force held as the node speeds and frictions are; a function of the step's start, so
     # that a run split into several calls is the same run)
@@ -148,7 +151,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
         if pa != 0:  # the drawworks' digital control, held over the step like the drive's
             AX.hoist_control(s, u[U_WOB], u[U_BLOCKV], p, sa, pa, n_el, dt)
         if waves:  # the boundary waves held over the step, where the RK4 stages read them (with the axial string
-            wave_arrivals(s, p, ad, au, slot)  # also the node speeds and frictions of the last wave step)
+            wave_arrivals_at(s, p, ad, au, slot, phase)  # also the node speeds and frictions of the last wave step)
             for i in range(sw if a1 == 0 else N_STATE, n_held):
                 tmp[i] = s[i]
             if a1:
@@ -157,6 +160,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
         rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk, a0, a1, cap)
         if waves:
             wave_step(s, p, dt, ad, au, slot, cap)
+            next_wave_phases(p, phase)  # (on a fault the call returns: the next one starts from the state's count)
         if pa != 0:  # the blades cut the rock where they passed
             AX.sweep(s, p, sa, ss, pa, n_el, s[S_PHI])
         c[C_TMEAS] = o[O_TSURF]
