@@ -141,8 +141,13 @@ def test_a_recorded_twin_run_replayed_onto_rig_topics_is_followed(ros, tmp_path)
         bit = Collector(ros.probe, TwistWithCovarianceStamped, f"{NS}_log/estimate/bit_angular_velocity")
         fric = Collector(ros.probe, DiagnosticArray, f"{NS}_log/estimate/friction")
         assert wait_until(lambda: pubs["surface_torque"].get_subscription_count() > 0, 5.0)
-        for _, name, stamp, value in samples:
-            pubs[name].publish(vec(2000.0 + stamp, value))
+        def received() -> int:
+            return sum(r["received"] for r in node.follower.inputs.report().values())
+
+        for k in range(0, len(samples), 100):  # in chunks the node has taken (its queues hold 200 per topic)
+            for _, name, stamp, value in samples[k:k + 100]:
+                pubs[name].publish(vec(2000.0 + stamp, value))
+            assert wait_until(lambda k=k: received() >= min(k + 100, len(samples)), 20.0), received()
         last = samples[-1][2] - 2.5  # the smoother's lag and the reorder window: estimates up to about here
         assert wait_until(lambda: bit.msgs() and bit.msgs()[-1].header.stamp.sec - 2000 >= last - 1.0, 60.0), \
             f"{len(bit.msgs())} bit-speed estimates"
