@@ -153,6 +153,7 @@
       trip_min_speed_m_s: 0.05  # the bit depth's rate that makes a trip (picking up: shallower; slacking off: deeper); a finite value in [0.001, 10] m/s
       trip_rate_window_s: 1.0  # the bit depth's rate is taken over this long; a finite value in [0.05, 60] s
       trip_min_s: 5.0  # a trip's phase (picking up or slacking off) gives its mean hook load once it lasted this long; a finite value in [0.1, 600] s
+      trip_pair_max_s: 600.0  # a pick-up and a slack-off make a pair only if the earlier ended at most this long before the later (the string's length and the hole change between trips); a finite value in [1, 86400] s
       hook_noise_fraction: 0.01  # hook-load sensor noise, fraction of the reading; a finite value in [0, 1]
       hook_model_error_fraction: 0.02  # the soft string's model error of a pick-up minus slack-off hook load, fraction of it (1.2 % against the axial twin, MODEL.md 9.7; docs/FOLLOW.md 1); a finite value in [0, 1]
       output_rate_hz: 10.0  # rate of the estimates (the ensemble is stepped in slots of this period, whatever the data rate); a finite value in [1, 100] Hz

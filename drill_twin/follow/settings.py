@@ -72,6 +72,9 @@ class FollowSettings:
     trip_rate_window_s: float = setting(1.0, "s", 0.05, 60.0, "the bit depth's rate is taken over this long")
     trip_min_s: float = setting(5.0, "s", 0.1, 600.0, "a trip's phase (picking up or slacking off) gives its mean "
                                 "hook load once it lasted this long")
+    trip_pair_max_s: float = setting(600.0, "s", 1.0, 86400.0, "a pick-up and a slack-off make a pair only if the "
+                                     "earlier ended at most this long before the later (the string's length and "
+                                     "the hole change between trips)")
     hook_noise_fraction: float = setting(0.01, "-", 0.0, 1.0, "hook-load sensor noise, fraction of the reading")
     hook_model_error_fraction: float = setting(0.02, "-", 0.0, 1.0, "the soft string's model error of a pick-up "
                                                "minus slack-off hook load, fraction of it (1.2 % against the axial "

@@ -7,8 +7,8 @@ gives the hook load H(mu) of either direction. A single direction's hook load al
 which the mud's density sets: 84 kg/m^3 of mud weight is 1.3 % of the string's weight, as much as 0.015 of friction
 factor. The difference of a pick-up and a slack-off, H_up - H_down = twice the drag, does not carry it (to first
 order), and is what is observed: each phase of one direction (at least follow.trip_min_s of samples with the bit
-moving) gives its mean hook load; when a phase ends and the other direction has one, the pair is one observation of
-the factor, each member predicting H_up(mu) - H_down(mu) at its own factor (ensemble.Ensemble.update_friction).
+moving) gives its mean hook load; when a phase ends and the other direction has one that ended at most
+follow.trip_pair_max_s before, the pair is one observation of the factor, each member predicting H_up(mu) - H_down(mu) at its own factor (ensemble.Ensemble.update_friction).
 H is tabulated once per direction over the factors' range (linear between 9 points: the drag is nearly linear in
 mu) at the model's string length, the BHA's buoyed weight hanging off bottom and the cased factor at its prior. No
 ROS here.
@@ -96,7 +96,9 @@ class TrippingObserver:
         self.means[direction] = (phase[-1][0], float(loads.mean()), loads.size)
         if len(self.means) < 2:
             return None
-        (_, up, n_up), (_, down, n_down) = self.means["pick_up"], self.means["slack_off"]
+        (t_up, up, n_up), (t_down, down, n_down) = self.means["pick_up"], self.means["slack_off"]
+        if abs(t_up - t_down) > self.settings.trip_pair_max_s:
+            return None
         noise = self.settings.hook_noise_fraction * math.hypot(up / math.sqrt(n_up), down / math.sqrt(n_down))
         self.pairs += 1
         return up - down, noise

@@ -110,3 +110,32 @@ def test_the_measured_wob_is_imposed_at_the_members_bit():
     moved = np.abs(twist(s) - twist(st)).max()
     print(f"member 0 after the WOB step: {moved:.2e} rad from its steady twist (total {np.abs(twist(st)).max():.2f})")
     assert moved < 2e-3 * np.abs(twist(st)).max()
+
+
+def test_the_trip_observer_pairs_a_pick_up_with_a_recent_slack_off():
+    """Phases from the bit depth's rate with the rotary still: a pick-up then a slack-off make one pair (measured
+    difference of their means); a turning string makes none; a slack-off long after the pick-up makes none."""
+    from drill_twin.follow.tripping import TrippingObserver
+
+    def trip(observer, t0, rate, seconds, hook, speed=0.0):
+        pairs = []
+        for k in range(int(seconds * 10)):
+            t = t0 + 0.1 * k
+            observer.add_depth(t, 5000.0 + rate * (t - t0))
+            pair = observer.add_hook(t, hook, speed)
+            if pair is not None:
+                pairs.append(pair)
+        return pairs
+
+    s = FollowSettings(trip_pair_max_s=100.0)
+    ob = TrippingObserver(model_config(Config(), s), s, 0.02, 0.6, split=True)
+    assert trip(ob, 0.0, -0.3, 10.0, 2.0e6) == []  # picking up: one phase, no pair yet
+    pairs = trip(ob, 10.0, 0.3, 10.0, 1.5e6) + trip(ob, 20.0, 0.0, 2.0, 1.7e6)  # slack off, then stand
+    assert ob.samples["pick_up"] > 80 and ob.samples["slack_off"] > 80
+    assert len(pairs) == 1 and pairs[0][0] == pytest.approx(0.5e6) and 0.0 < pairs[0][1] < 0.01 * 0.5e6
+    assert trip(ob, 30.0, -0.3, 10.0, 2.0e6, speed=5.0) == [] and ob.direction == ""  # turning: not a trip
+    ob2 = TrippingObserver(model_config(Config(), s), s, 0.02, 0.6, split=True)
+    late = trip(ob2, 0.0, -0.3, 10.0, 2.0e6) + trip(ob2, 10.0, 0.0, 200.0, 1.7e6) + trip(ob2, 210.0, 0.3, 10.0, 1.5e6)
+    assert late + trip(ob2, 220.0, 0.0, 2.0, 1.7e6) == [] and ob2.pairs == 0  # 200 s apart, more than 100 s
+    h = ob.drag_difference(np.array([0.2, 0.3]))
+    assert 0.0 < h[0] < h[1]  # the drag grows with the factor
