@@ -8,8 +8,8 @@ which the mud's density sets: 84 kg/m^3 of mud weight is 1.3 % of the string's w
 factor. The difference of a pick-up and a slack-off, H_up - H_down = twice the drag, does not carry it (to first
 order), and is what is observed: each phase of one direction (at least follow.trip_min_s of samples with the bit
 moving) gives its mean hook load; when a phase ends and the other direction has one that ended at most
-follow.trip_pair_max_s before, the pair is one observation of the factor, each member predicting H_up(mu) - H_down(mu) at its own factor (ensemble.Ensemble.update_friction).
-H is tabulated once per direction over the factors' range (linear between 9 points: the drag is nearly linear in
+follow.trip_pair_max_s before, the pair is one observation of the factor, each member predicting
+H_up(mu) - H_down(mu) at its own factor (ensemble.Ensemble.update_friction). H is tabulated once per direction over the factors' range (linear between 9 points: the drag is nearly linear in
 mu) at the model's string length, the BHA's buoyed weight hanging off bottom and the cased factor at its prior. No
 ROS here.
 """
