@@ -9,9 +9,9 @@ factor. The difference of a pick-up and a slack-off, H_up - H_down = twice the d
 order), and is what is observed: each phase of one direction (at least follow.trip_min_s of samples with the bit
 moving) gives its mean hook load; when a phase ends and the other direction has one that ended at most
 follow.trip_pair_max_s before, the pair is one observation of the factor, each member predicting
-H_up(mu) - H_down(mu) at its own factor (ensemble.Ensemble.update_friction). H is tabulated once per direction over the factors' range (linear between 9 points: the drag is nearly linear in
-mu) at the model's string length, the BHA's buoyed weight hanging off bottom and the cased factor at its prior. No
-ROS here.
+H_up(mu) - H_down(mu) at its own factor (ensemble.Ensemble.update_friction). H is tabulated once per direction
+over the factors' range (linear between 9 points: the drag is nearly linear in mu) at the model's string length,
+the BHA's buoyed weight hanging off bottom and the cased factor at its prior. No ROS here.
 """
 from __future__ import annotations
 
