@@ -209,12 +209,18 @@ def hook_load(s, p, sa, pa, n):
 
 
 @njit(inline="always")
+def spring_below(s, p, sa, am, n, i):
+    """Tension [N] of the spring below element ``i`` (to element i + 1, or to the BHA below the last);
+    ``am`` = the element arrays' start in the parameters (module docstring)."""
+    below = s[sa + i + 1] if i < n - 1 else s[sa + 2 * n + AS_ZB]
+    return p[am + n + i + 1] * (below - s[sa + i])
+
+
+@njit(inline="always")
 def element_springs(s, p, sa, am, n, i, ta_above):
     """(tension [N] of the spring below element ``i``, the axial force [N] of its springs and its weight along the
-    hole) with the tension of the spring above it ``ta_above`` [N]; ``am`` = the element arrays' start in the
-    parameters (module docstring)."""
-    below = s[sa + i + 1] if i < n - 1 else s[sa + 2 * n + AS_ZB]
-    ta_below = p[am + n + i + 1] * (below - s[sa + i])
+    hole) with the tension of the spring above it ``ta_above`` [N] (spring_below)."""
+    ta_below = spring_below(s, p, sa, am, n, i)
     return ta_below, ta_below - ta_above + p[am + 2 * n + 1 + i]
 
 
@@ -308,5 +314,5 @@ def sweep(s, p, sa, ss, pa, n, phi_new):
 
 
 __all__ = ["AP_BITM", "bit_radius_m", "rgd_constants", "AS_DEEP", "AS_VB", "AS_ZB", "AS_ZBLK", "BIT_MODELS", "BIT_RGD", "BIT_SEED", "HOIST_MODES",
-           "HOIST_WOB", "bit_and_block_rows", "bit_axial", "element_capacity", "element_load", "element_springs", "hoist_control", "hook_load", "layout", "normal_force", "param_size", "resist2", "state_size",
+           "HOIST_WOB", "bit_and_block_rows", "bit_axial", "element_capacity", "element_load", "element_springs", "hoist_control", "spring_below", "hook_load", "layout", "normal_force", "param_size", "resist2", "state_size",
            "surface_at", "sweep"]

@@ -775,7 +775,7 @@ def wave_step(s, p, dt, ad, au, slot, cap):
             if abs(va) < band and abs(z2 * wf) <= rtj * rho_s * cap_f + edge:  # held axially: the torsion may
                 # take what the axial hold leaves of rho_s mu N; the springs' force only here (the tensions of
                 # the element's two springs, as the chain of them in rhs_wave_axial computes them)
-                ta_above = hook if i == 0 else p[am + n + i] * (s[sa + i] - s[sa + i - 1])
+                ta_above = hook if i == 0 else AX.spring_below(s, p, sa, am, n, i - 1)
                 f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)[1]
                 fa_req = f_ext - p[ac + i] * va + p[am + i] * va / tau
                 cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))

@@ -208,7 +208,8 @@ class Ensemble:
         self.misfit = np.zeros(s.members)  # summed squared normalized innovation of each member since resample()
         n = self.n_el
         self._speeds = np.r_[R.N_STATE + n:R.N_STATE + 2 * n, R.S_W]  # pipe speeds top first, then the bit
-        self._twist = twist_per_friction(self.unit, self.P[0, D.offsets(n)[1]:D.offsets(n)[1] + n + 1])
+        self._springs = self.P[0, D.offsets(n)[1]:D.offsets(n)[1] + n + 1].copy()  # stiffness, top drive to BHA
+        self._twist = twist_per_friction(self.unit, self._springs)
         lag = int(round(s.smoother_lag_s * s.output_rate_hz))
         self.history = np.tile(self.S[:, R.S_W:R.S_W + 1], (1, lag + 1))  # bit speed, `lag` slots ago .. now
         self._refresh_outputs()
@@ -276,7 +277,7 @@ class Ensemble:
         WOB_PROFILE_TOL_N from the profiles' WOB the friction profiles rebuilt at the measured WOB (the bit's load
         sets the string's tension from below) with the twist of their change."""
         n = self.n_el
-        k = self.P[0, D.offsets(n)[1]:D.offsets(n)[1] + n + 1]  # the springs' stiffness, top drive to BHA
+        k = self._springs
         t_bit = self.O[:, R.O_TBIT].copy()
         self.U[:, R.U_WOB] = float(wob_n)
         self._refresh_outputs()
@@ -298,6 +299,20 @@ class Ensemble:
         return math.hypot(max(s.torque_noise_floor_n_m, s.torque_noise_fraction * abs(measured_n_m)),
                           s.model_error_fraction * abs(measured_n_m))
 
+    @staticmethod
+    def _eakf(h: np.ndarray, measured: float, r: float) -> tuple[np.ndarray | None, np.ndarray, float]:
+        """The scalar EAKF's observation-space increments (members,) of predictions ``h`` toward ``measured`` with
+        error ``r``, the predictions' deviations from their mean and their variance (increments None if the
+        predictions do not spread)."""
+        hm = float(h.mean())
+        dh = h - hm
+        var_h = float(dh @ dh) / (h.size - 1)
+        if not var_h > 1e-12:
+            return None, dh, var_h
+        var_a = 1.0 / (1.0 / var_h + 1.0 / r**2)
+        mean_a = var_a * (hm / var_h + measured / r**2)
+        return mean_a + math.sqrt(var_a / var_h) * dh - h, dh, var_h
+
     def update(self, measured_n_m: float) -> Innovation:
         """Assimilate one surface-torque reading [N m] taken at the ensemble's time (EAKF, scalar observation).
 
@@ -311,14 +326,9 @@ class Ensemble:
         r = self.obs_std(measured_n_m)
         self.misfit += ((h - measured_n_m) / r) ** 2
         x = np.concatenate([self.mu, self.S[:, self._speeds], self.history], axis=1)
-        hm = float(h.mean())
-        dh = h - hm
-        var_h = float(dh @ dh) / (h.size - 1)
-        innovation = Innovation(self.t_s, float(measured_n_m), hm, math.sqrt(var_h), r)
-        if var_h > 1e-12:
-            var_a = 1.0 / (1.0 / var_h + 1.0 / r**2)
-            mean_a = var_a * (hm / var_h + measured_n_m / r**2)
-            inc = mean_a + math.sqrt(var_a / var_h) * dh - h
+        inc, dh, var_h = self._eakf(h, measured_n_m, r)
+        innovation = Innovation(self.t_s, float(measured_n_m), float(h.mean()), math.sqrt(var_h), r)
+        if inc is not None:
             dx = x - x.mean(axis=0)
             cov = (dx.T @ dh) / (h.size - 1)
             var_x = np.einsum("ij,ij->j", dx, dx) / (h.size - 1)
@@ -341,14 +351,9 @@ class Ensemble:
         prediction of it, ``measured`` the reading, ``r`` its error (same unit; a tripping hook load,
         tripping.TrippingObserver). EAKF as :meth:`update`, on that factor only (the state is not touched: the
         observation says nothing about the speeds), the angles moved by the quasi-static twist of the change."""
-        hm = float(h.mean())
-        dh = h - hm
-        var_h = float(dh @ dh) / (h.size - 1)
-        innovation = Innovation(self.t_s, float(measured), hm, math.sqrt(max(var_h, 0.0)), r)
-        if var_h > 1e-12 and self.observed[column]:
-            var_a = 1.0 / (1.0 / var_h + 1.0 / r**2)
-            mean_a = var_a * (hm / var_h + measured / r**2)
-            inc = mean_a + math.sqrt(var_a / var_h) * dh - h
+        inc, dh, var_h = self._eakf(h, measured, r)
+        innovation = Innovation(self.t_s, float(measured), float(h.mean()), math.sqrt(var_h), r)
+        if inc is not None and self.observed[column]:
             x = self.mu[:, column]
             dx = x - x.mean()
             gain = float(dx @ dh) / (h.size - 1) / var_h
