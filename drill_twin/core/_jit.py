@@ -59,6 +59,17 @@ try:  # pragma: no cover - exercised by whichever environment runs the tests
         kwargs.setdefault("error_model", "numpy")  # x/0 -> inf/nan (caught as a numerical fault), no Python check
         return _numba.njit(*args, **kwargs)
 
+    def kernel(*args, **kwargs):
+        """:func:`njit` for a kernel function that allocates nothing (no array, list or dict; it takes its arrays
+        from the caller): compiled without numba's reference counting (``_nrt=False``). Every call of a compiled
+        function with array arguments otherwise increments and decrements their reference counts with atomic
+        instructions, as does every array passed to an inlined function in a loop: at 200 string nodes that was
+        half of a step's time (about 4 us of 8), and in the batch engine both threads contend for the one count
+        of the arrays whose rows they step (MODEL.md 7.7). numba refuses to compile such a function if it does
+        allocate."""
+        kwargs.setdefault("_nrt", False)
+        return njit(*args, **kwargs)
+
     prange = _numba.prange
 except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
@@ -68,4 +79,5 @@ except ImportError:  # pragma: no cover
             return args[0]
         return lambda f: f
 
+    kernel = njit
     prange = range

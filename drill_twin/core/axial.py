@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 
-from ._jit import njit
+from ._jit import kernel, njit
 from .contact import stribeck
 from .friction import hold, sliding
 
@@ -260,7 +260,7 @@ def bit_and_block_rows(s, p, sa, ss, pa, n, phi, ds, band, tau, karnopp):
     return wob, wc, doc
 
 
-@njit
+@kernel
 def hoist_control(s, u_wob, u_blockv, p, sa, pa, n, h):
     """The drawworks between steps: set the block velocity held over the next period ``h`` [s]. ``autodriller``:
     a PI on the WOB measured from the hook load against the off-bottom reference (anti-windup by conditional
@@ -282,7 +282,7 @@ def hoist_control(s, u_wob, u_blockv, p, sa, pa, n, h):
     s[b + AS_VBLK] = v
 
 
-@njit
+@kernel
 def sweep(s, p, sa, ss, pa, n, phi_new):
     """Cut the rock surface where the blade passed during the last step: every cell centre between the swept
     angle and ``phi_new`` (forward rotation only) takes the deeper of its last cut and the bit's depth when the

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import math
 
-from ._jit import njit
+from ._jit import kernel
 
 
-@njit
+@kernel
 def bit_torque(w: float, wob: float, b0: float, b1: float, b2: float, b3: float) -> float:
     """T_bit = WOB b0 (tanh(b1 w) + b2 w / (1 + b3 w^2)) [N m] at bit speed ``w`` [rad/s], WOB [N].
 

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import math
 
-from ._jit import njit
+from ._jit import kernel
 
 
-@njit
+@kernel
 def stribeck(v: float, mu_s: float, mu_d: float, v_st: float) -> float:
     """Signed friction coefficient of Fig. 2(b) at slip velocity ``v`` [m/s] -> [-].
 
@@ -26,7 +26,7 @@ def stribeck(v: float, mu_s: float, mu_d: float, v_st: float) -> float:
     return mu if v > 0.0 else -mu
 
 
-@njit
+@kernel
 def wall_contact(x: float, y: float, vx: float, vy: float, w: float, delta: float, R: float, kp: float,
                  cc: float, mu_s: float, mu_d: float, v_st: float):
     """Wall reaction on the BHA.

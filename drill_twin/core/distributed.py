@@ -29,7 +29,7 @@ import numpy as np
 
 from . import axial as AX
 from . import rotor as R
-from ._jit import njit
+from ._jit import kernel, njit
 from .contact import stribeck
 from .drive_control import pipe_impedance
 from .friction import KARNOPP, WEAKENING_GONE, hold, sliding
@@ -156,7 +156,7 @@ def element_resist(w, m_ext, j, tf, c, p):
                           p[R.P_TZR], p[R.P_VWP], p[R.P_TAU])
 
 
-@njit
+@kernel
 def rhs_axial(s, u, p, ds, o, fr, want_fr):
     """d state/dt of the axial-torsional string (axial.py's docstring; MODEL.md 9): the torsional string's rows
     with each element's friction against its resultant sliding velocity, the axial rows, the BHA with the bit
@@ -445,7 +445,7 @@ def lengthened_waves(blk: np.ndarray, p_old: np.ndarray, p_new: np.ndarray, adde
     return out
 
 
-@njit
+@kernel
 def rhs_wave(s, u, p, ds, o):
     """The top drive's and the BHA's rows under the characteristics scheme (the nodes are solved by wave_step)."""
     n = int(p[R.P_NEL])
@@ -457,7 +457,7 @@ def rhs_wave(s, u, p, ds, o):
     o[R.O_TZ] = s[sw + WS_TZ]
 
 
-@njit
+@kernel
 def wave_node(wf, w_prev, tf, c, p, z):
     """(speed [rad/s], friction torque [N m]) of a massless node whose arriving waves sum to ``wf`` [rad/s], with
     dynamic friction torque ``tf`` and damping ``c``: 2 Z (wf - w) = fluid(w) + friction(w) (module notes above).
@@ -617,7 +617,7 @@ def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, 
     return fla + cap_f * sliding(speed, rho_s, 1.0, vwp) * va / speed
 
 
-@njit
+@kernel
 def wave_axial_capacity(s, p, cap):
     """Each element's dynamic wall friction mu_i N_i [N] at state ``s`` into ``cap`` (N,) (axial.element_capacity,
     from the mean tension of its springs). The characteristics scheme holds it over a step, from the step's start
@@ -633,7 +633,7 @@ def wave_axial_capacity(s, p, cap):
         ta_above = ta_below
 
 
-@njit
+@kernel
 def rhs_wave_axial(s, u, p, ds, o, cap):
     """The rows the RK4 step takes under the characteristics scheme with the axial string (MODEL.md 9.9): the top
     drive's and the BHA's (the BHA with the bit force of the depth of cut), the BHA's and the elements' axial rows
@@ -672,7 +672,7 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
     o[R.O_DOC] = doc
 
 
-@njit
+@kernel
 def wave_phases(s, p, phase):
     """Each segment's ring position for the next step into ``phase`` (N+1, int): (step count + 1) mod its delay in
     cells. :func:`wave_arrivals_at` reads it; integrate.advance keeps it from one step to the next by
@@ -694,7 +694,7 @@ def next_wave_phases(p, phase):
         phase[j] = 0 if q == int(p[pw + 2 + j]) else q
 
 
-@njit
+@kernel
 def wave_arrivals_at(s, p, ad, au, slot, phase):
     """The waves arriving at the next step at each segment's bottom (``ad``, down-going) and top (``au``, up-going)
     (N+1 each) [rad/s], read from the cells ``slot`` (N+1, offsets in each direction's buffer: the slots wave_step
@@ -721,7 +721,7 @@ def wave_arrivals(s, p, ad, au, slot):
     wave_arrivals_at(s, p, ad, au, slot, phase)
 
 
-@njit
+@kernel
 def wave_cells_restore(s, p, ad, au, slot):
     """After wave_step, undo its writes to the cells: put back the waves ``ad``, ``au`` that wave_arrivals read from
     the cells ``slot``, which wave_step then filled (the caller restores the state's head)."""
@@ -734,7 +734,7 @@ def wave_cells_restore(s, p, ad, au, slot):
         s[d0 + cells + slot[j]] = au[j]
 
 
-@njit
+@kernel
 def wave_step(s, p, dt, ad, au, slot, cap):
     """After the RK4 step of the top drive and the BHA (and of the axial string's rows): send their waves, solve
     every node (node_solve; with the axial string node_solve_axial, the friction's capacity ``cap`` (N,) [N] the

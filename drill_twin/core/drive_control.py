@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from . import rotor as R
-from ._jit import njit
+from ._jit import kernel
 from .errors import ParameterError
 
 SQRT2 = math.sqrt(2.0)
@@ -54,7 +54,7 @@ assert len(STATE_NAMES) == N_CTL - N_CTL_PARAM
 
 
 # --- the drive's digital PI -----------------------------------------------------------------------------------------
-@njit
+@kernel
 def drive_pi(s, speed_setpoint, p, c, h, commit):
     """Motor torque [N m] of the digital PI drive for the next period ``h`` [s]; with ``commit`` the integral
     (s[S_ZPI], rad) and the rate limiter's memory advance."""
@@ -77,7 +77,7 @@ def drive_pi(s, speed_setpoint, p, c, h, commit):
 
 
 # --- the stick-slip controllers -------------------------------------------------------------------------------------
-@njit
+@kernel
 def controller_speed(c, omega, w_meas, t_meas, h, commit):
     """The speed setpoint [rad/s] a controller gives the drive for driller's setpoint ``omega`` [rad/s], measured
     top-drive speed ``w_meas`` [rad/s] and surface torque ``t_meas`` [N m], over the next ``h`` [s]. ``commit``
@@ -127,7 +127,7 @@ def controller_speed(c, omega, w_meas, t_meas, h, commit):
     return out
 
 
-@njit
+@kernel
 def drive_inputs(s, u, p, c, h, ue, commit):
     """The inputs the kernel holds over the next step of ``h`` [s]: ``ue`` = ``u`` with the speed setpoint from
     the controller and, for the PI drive, the motor torque in ue[U_TORQUE]."""

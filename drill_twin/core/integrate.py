@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import axial as AX
-from ._jit import njit, prange
+from ._jit import kernel, njit, prange
 from .distributed import (N_WAVE_HEAD, WS_FR, axial_start, next_wave_phases, rhs, rhs_wave_axial, wave_arrivals_at,
                           wave_axial_capacity, wave_cells_restore, wave_phases, wave_step)
 from .drive_control import C_TMEAS, drive_inputs
@@ -42,7 +42,7 @@ def _rhs(s, u, p, ds, o, cap):
         rhs(s, u, p, ds, o)
 
 
-@njit
+@kernel
 def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, a0, a1, cap):
     """Advance the first ``n`` entries of ``s`` and those in [``a0``, ``a1``) in place by one RK4 step of ``dt``
     [s] (all of them, except under the characteristics scheme, whose nodes are solved by distributed.wave_step and

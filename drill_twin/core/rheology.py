@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import kernel
 
 NEWTONIAN, BINGHAM, HERSCHEL_BULKLEY = 0, 1, 2
 RHEOLOGIES = {"newtonian": NEWTONIAN, "bingham": BINGHAM, "herschel_bulkley": HERSCHEL_BULKLEY}
@@ -29,7 +29,7 @@ RHEOLOGIES = {"newtonian": NEWTONIAN, "bingham": BINGHAM, "herschel_bulkley": HE
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(16)  # global arrays: numba freezes them as constants
 
 
-@njit
+@kernel
 def bingham_per_length(w, a, b, mu_p, tau_y):
     """Bingham Couette torque per length [N m/m] at w >= 0 [rad/s], radii a < b [m] (module docstring)."""
     inv = 1.0 / (a * a) - 1.0 / (b * b)
@@ -50,7 +50,7 @@ def bingham_per_length(w, a, b, mu_p, tau_y):
     return 2.0 * math.pi * a * a * tau_y * max(t, 1.0)
 
 
-@njit
+@kernel
 def _hb_speed(tq, a, b, k, tau_y, n):
     """(w [rad/s], dw/dT') of a Herschel-Bulkley annulus at torque per length ``tq`` [N m/m]."""
     tau_a = tq / (2.0 * math.pi * a * a)
@@ -69,7 +69,7 @@ def _hb_speed(tq, a, b, k, tau_y, n):
     return w, (g_a - g_e) / (2.0 * tq)
 
 
-@njit
+@kernel
 def hb_per_length(w, a, b, k, tau_y, n):
     """Herschel-Bulkley Couette torque per length [N m/m] at w >= 0 [rad/s] (module docstring)."""
     lo = 2.0 * math.pi * a * a * tau_y  # the yield torque: w = 0+
@@ -95,7 +95,7 @@ def hb_per_length(w, a, b, k, tau_y, n):
     return tq
 
 
-@njit
+@kernel
 def per_length(w, a, b, mode, mu, tau_y, n):
     """Couette torque per length [N m/m] opposing rotation w >= 0 [rad/s] for rheology ``mode``."""
     if mode == HERSCHEL_BULKLEY:
@@ -105,7 +105,7 @@ def per_length(w, a, b, mode, mu, tau_y, n):
     return 4.0 * math.pi * mu * w * a * a * b * b / (b * b - a * a)
 
 
-@njit
+@kernel
 def fluid_torque(w, a, b, length, mode, mu, tau_y, n, w_band):
     """Signed Couette torque [N m] on a cylinder of radius ``a`` and ``length`` turning at ``w`` [rad/s] in a hole of
     radius ``b`` (it opposes w); below ``w_band`` [rad/s] scaled linearly to 0 at rest (module docstring)."""

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import kernel, njit
 from .axial import BIT_MODELS, BIT_SEED, rgd_constants
 from .bit_rock import bit_torque
 from .contact import stribeck, wall_contact
@@ -65,7 +65,7 @@ OUTPUT_NAMES = ("normal_force_n", "friction_force_n", "wall_force_x_n", "wall_fo
 # without); O_DOC: the depth of cut per revolution [m] (axial string with the rgd bit; 0 otherwise)
 
 
-@njit
+@kernel
 def bha_fluid(w, p):
     """The mud's torque [N m] on the collars turning at ``w`` [rad/s]: c_t w (Newtonian) or the rheology's."""
     mode = int(p[P_FLUID])
@@ -75,14 +75,14 @@ def bha_fluid(w, p):
                         p[P_DV] / p[P_R])
 
 
-@njit
+@kernel
 def _acc(r1, r2, r3, a, b, m, j):
     """(x'', y'', phi'') of the BHA for generalised forces r1, r2, r3 (the mass matrix solved exactly)."""
     acc_phi = (r3 - (a * r1 + b * r2) / m) / j
     return (r1 - a * acc_phi) / m, (r2 - b * acc_phi) / m, acc_phi
 
 
-@njit
+@kernel
 def _karnopp_bha(x, y, vx, vy, w, fn, vr, contact, r1, r2, r3, a, b, tbit, cap_t, p):
     """The Karnopp stick band of the BHA (MODEL.md 3.5): (F_t [N], T_bit [N m]).
 
@@ -148,7 +148,7 @@ def bit_law(w, wob, wcut, p):
     return p[P_TCW] * wcut * max(sg, 0.0) + p[P_TFW] * (wob - wcut) * sg
 
 
-@njit
+@kernel
 def bha_rhs(s, u, p, tpipe, tz, ds, o, wob, wcut):
     """Fill the BHA rows (x, y, phi) of ``ds`` and the BHA outputs of ``o``.
 
@@ -203,7 +203,7 @@ def bha_rhs(s, u, p, tpipe, tz, ds, o, wob, wcut):
     o[O_WOB] = wob
 
 
-@njit
+@kernel
 def drive_rhs(s, u, p, ttop, ds, o):
     """Fill the top-drive rows (theta_td, w_td, PI integral) of ``ds``; ``ttop`` [N m] is the torque in the
     string's top spring (the surface torque), which loads the drive. The motor torque u[U_TORQUE] is held over the
@@ -233,7 +233,7 @@ def rhs(s, u, p, ds, o):
     drive_rhs(s, u, p, tspring, ds, o)
 
 
-@njit
+@kernel
 def finish_outputs(s, o):
     """Complete the outputs that the stages skip (the whirl angle atan2(y, x) [rad])."""
     o[O_WHIRL] = math.atan2(s[S_Y], s[S_X])
