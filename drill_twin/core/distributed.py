@@ -32,7 +32,7 @@ from . import rotor as R
 from ._jit import kernel, njit
 from .contact import stribeck
 from .drive_control import pipe_impedance
-from .friction import KARNOPP, WEAKENING_GONE, hold, sliding
+from .friction import KARNOPP, WEAKENING_GONE, exp_step, hold, sliding
 from .params import Config
 from .rheology import NEWTONIAN, couette_per_length, fluid_torque, viscosity_of
 
@@ -511,9 +511,9 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
     lo, hi = 0.0, a
     x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
     tol = 1e-12 * (z2 * a + rho_s * tf)  # the balance's residual [N m] taken as converged: 1e-12 of its scale
-    e = 1.0
+    xg = x * g
+    e = math.exp(-xg) if xg < WEAKENING_GONE else 0.0
     for _ in range(60):
-        e = math.exp(-x * g) if x * g < WEAKENING_GONE else 0.0
         fl = c * x if newtonian else abs(element_fluid(x, c, p))
         h = z2 * (a - x) - fl - tf * (1.0 + (rho_s - 1.0) * e)
         if abs(h) <= tol:  # the friction below is then the one at this x, with its exponential
@@ -522,7 +522,14 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
                                       + tf * (rho_s - 1.0) * g * e, lo, hi)
         if xn == x:  # the bracket has closed to rounding
             break
-        x = xn
+        xng = xn * g
+        if xng >= WEAKENING_GONE:
+            e = 0.0
+        elif e == 0.0:
+            e = math.exp(-xng)
+        else:  # e^(-xn g) from e^(-x g): a series after Newton's first step (friction.exp_step)
+            e = exp_step(e, xng - xg)
+        x, xg = xn, xng
     return sg * x, sg * tf * (1.0 + (rho_s - 1.0) * e)
 
 

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import kernel
 from .errors import ParameterError
 from .vibration_params import (  # noqa: F401 (re-exported: the settings and the packed vector's indices)
     N_PARAMS, P_BLOCK_S, P_BOUNCE_FRAC, P_IMPACT_MIN_SEP, P_IMPACT_RATE_THR, P_MAX_SWING, P_MIN_SURFACE, P_MIN_TURNING,
@@ -43,7 +43,7 @@ S_STARTED, S_T_ORIGIN, S_LAST_T, S_BLOCK_K, S_BLOCK_END, S_CUR, S_PREV_CONTACT, 
 S_PREV_REGIME = 8  # regime of the full window that ended one window_s before the current block's end, or -1
 S_CHANGE_T = 9  # time [s] of the last setpoint change or start (vib_mark_change, the first sample); -inf: none
 S_TAGGED = 10  # 1.0 once the bit has been on bottom (WOB > 0) since the rig last meant it off bottom (axial string)
-N_STATE = 11
+S_SCRATCH = 11  # N_OUT entries of scratch for a block's closing summary (the kernel allocates nothing, _jit.kernel)
 
 # Per-block statistics, shape (n_blocks, N_BLOCK_FIELDS). Sums are time integrals (value * dt_s).
 B_DUR, B_EVAL, B_MIN, B_MAX, B_SUM, B_STUCK, B_LOW, B_HIGH = range(8)   # s, s, rad/s, rad/s, rad, s, count, count
@@ -64,6 +64,7 @@ OUT_SINCE_CHANGE_S, OUT_SETTLING = range(19, 21)  # s since the last change or s
 # std/mean; the drilling time and the time with a measured WOB [s] (0: the WOB is imposed, no bit evidence)
 OUT_OFF_BOTTOM_FRACTION, OUT_WOB_MEAN, OUT_WOB_FLUCT, OUT_DRILLING_S, OUT_AXIAL_S = range(21, 26)
 N_OUT = 26
+N_STATE = S_SCRATCH + N_OUT
 
 # Return codes of vib_init / vib_update.
 STATUS_OK = 0          # sample accumulated in the current block
@@ -80,7 +81,7 @@ def new_vibration_state(params: VibrationParams, n_scenarios: int | None = None)
 
     Returns ``(state, blocks)`` of shapes (N_STATE,) and (n_blocks, N_BLOCK_FIELDS), or, with ``n_scenarios``,
     (n_scenarios, N_STATE) and (n_scenarios, n_blocks, N_BLOCK_FIELDS): pass ``state[i], blocks[i]`` to the njit
-    functions. Memory per scenario: 8 * (N_STATE + N_BLOCK_FIELDS * n_blocks) bytes (3288 B by default).
+    functions. Memory per scenario: 8 * (N_STATE + N_BLOCK_FIELDS * n_blocks) bytes (3496 B by default).
     """
     pv = pack_vibration(params)
     lead = () if n_scenarios is None else (int(n_scenarios),)
@@ -91,7 +92,7 @@ def new_vibration_state(params: VibrationParams, n_scenarios: int | None = None)
     return state, blocks
 
 
-@njit
+@kernel
 def _clear_block(b):
     for j in range(N_BLOCK_FIELDS):
         b[j] = 0.0
@@ -100,7 +101,7 @@ def _clear_block(b):
     b[B_END_REGIME] = REGIME_UNKNOWN
 
 
-@njit
+@kernel
 def vib_init(state, blocks, pv):
     """Reset ``state`` (N_STATE,) and ``blocks`` (n_blocks, N_BLOCK_FIELDS) in place. Returns a STATUS_* code."""
     if state.shape[0] != N_STATE or blocks.shape[1] != N_BLOCK_FIELDS or blocks.shape[0] != int(pv[P_N_BLOCKS]):
@@ -114,7 +115,7 @@ def vib_init(state, blocks, pv):
     return STATUS_OK
 
 
-@njit
+@kernel
 def _start(state, t_s, dt_s, in_contact, pv):
     """First sample: the window starts at t_s - dt_s. Its contact flag initialises the onset detector uncounted.
     The start is a change (settling, :func:`vib_mark_change`) unless a later change was marked before it."""
@@ -130,7 +131,7 @@ def _start(state, t_s, dt_s, in_contact, pv):
     state[S_PREV_REGIME] = REGIME_UNKNOWN
 
 
-@njit
+@kernel
 def _advance(state, blocks, t_s, pv):
     """Slide the window so that the current block contains t_s, clearing every block it passes (at most all)."""
     block_s = pv[P_BLOCK_S]
@@ -154,7 +155,7 @@ def _advance(state, blocks, t_s, pv):
     state[S_BLOCK_END] = state[S_T_ORIGIN] + (state[S_BLOCK_K] + 1.0) * block_s
 
 
-@njit
+@kernel
 def vib_update(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x_m, y_m, vx_m_s, vy_m_s,
                bha_speed_rad_s, in_contact, wob_n, drilling, pv):
     """Add one sample covering ``(t_s - dt_s, t_s]``. O(1); returns a STATUS_* code.
@@ -228,7 +229,7 @@ def vib_update(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x
     return status
 
 
-@njit
+@kernel
 def _whirl(dur, angmom, r2, spin, surf, pv, out):
     """Whirl rate as the r^2-weighted mean of (x vy - y vx)/r^2, i.e. sum((x vy - y vx) dt) / sum(r^2 dt)."""
     out[OUT_BHA_SPEED_MEAN] = spin / dur if dur > 0.0 else np.nan
@@ -245,14 +246,14 @@ def _whirl(dur, angmom, r2, spin, surf, pv, out):
         out[OUT_WHIRL_DIR] = 1.0 if (rate > 0.0) == (ref >= 0.0) else -1.0
 
 
-@njit
+@kernel
 def vib_mark_change(state, t_s):
     """A setpoint (or the operating point) changed at time ``t_s`` [s]: the window is settling until it holds
     only later samples (OUT_SETTLING). Kept across the first sample; cleared by vib_init. O(1)."""
     state[S_CHANGE_T] = t_s
 
 
-@njit
+@kernel
 def _regime(ev, turn, severity, stuck_fraction, impacts_per_min, swing, surface_mean, axial_s, off_bottom, pv):
     """The regime code of MODEL.md 5.2 from the window's evaluated / turning time [s], its metrics, the bit-speed
     swing max - min over the evaluated samples, the mean surface speed [rad/s], the time with a measured WOB [s] and
@@ -270,7 +271,7 @@ def _regime(ev, turn, severity, stuck_fraction, impacts_per_min, swing, surface_
     return code
 
 
-@njit
+@kernel
 def _summarise(blocks, out, pv):
     """Fill ``out`` (N_OUT,) from the blocks held, all but OUT_PREV_REGIME / OUT_SETTLED / OUT_SINCE_CHANGE_S /
     OUT_SETTLING; return the regime."""
@@ -339,17 +340,17 @@ def _summarise(blocks, out, pv):
     return code
 
 
-@njit
+@kernel
 def _close_block(state, blocks, pv):
     """The current block is complete: keep, in it, the regime of the window ending at its end (-1 if that window
     holds less than n_blocks - 0.5 blocks of samples, e.g. the first seconds). O(n_blocks), once per block."""
-    out = np.empty(N_OUT)
+    out = state[S_SCRATCH:S_SCRATCH + N_OUT]
     code = _summarise(blocks, out, pv)
     full = out[OUT_COVERED_S] >= (blocks.shape[0] - 0.5) * pv[P_BLOCK_S]
     blocks[int(state[S_CUR])][B_END_REGIME] = code if full else REGIME_UNKNOWN
 
 
-@njit
+@kernel
 def vib_metrics(state, blocks, out, pv):
     """Write the window's metrics into ``out`` (N_OUT,) (indices OUT_*); return the regime code (index in REGIMES).
 
@@ -375,7 +376,7 @@ def vib_metrics(state, blocks, out, pv):
     return code
 
 
-@njit
+@kernel
 def vib_feed(state, blocks, t_s, dt_s, bit_speed_rad_s, surface_speed_rad_s, x_m, y_m, vx_m_s, vy_m_s,
              bha_speed_rad_s, in_contact, wob_n, drilling, pv):
     """Feed whole time series (1-D arrays of equal length; ``dt_s`` an array too) through vib_update (``wob_n``,
