@@ -331,12 +331,14 @@ def pack_waves(p: np.ndarray, cfg: Config) -> np.ndarray:
     n = int(p[R.P_NEL])
     m = wave_delays(cfg)
     pw = p.shape[0]
-    out = np.concatenate((p, np.zeros(2 + 2 * (n + 1))))
+    out = np.concatenate((p, np.zeros(2 + 2 * (n + 1) + n)))
     out[R.P_WAVE] = pw
-    out[pw] = pipe_impedance(cfg)
+    z = out[pw] = pipe_impedance(cfg)
     out[pw + 1] = float(m.sum())
     out[pw + 2:pw + 3 + n] = m
     out[pw + 3 + n:pw + 4 + 2 * n] = np.concatenate(([0], np.cumsum(m)[:-1]))
+    oc = P_EL + 2 * n + 1
+    out[pw + 4 + 2 * n:pw + 4 + 3 * n] = 1.0 / (2.0 * z + p[oc:oc + n])  # each node's 1/(2Z + c_i): node_solve
     return out
 
 
@@ -468,7 +470,8 @@ def wave_node(wf, w_prev, tf, c, p, z):
     rtj = p[R.P_RTJ]
     newtonian = int(p[R.P_FLUID]) == NEWTONIAN
     edge = abs(element_fluid(p[R.P_DV] / rtj, c, p))
-    return node_solve(wf, w_prev, tf, c, 2.0 * z, p[R.P_TZR], rtj / p[R.P_VWP], edge, newtonian, p)
+    return node_solve(wf, w_prev, tf, c, 2.0 * z, 1.0 / (2.0 * z + c), p[R.P_TZR], rtj / p[R.P_VWP], edge, newtonian,
+                      p)
 
 
 @njit(inline="always")
@@ -496,8 +499,10 @@ def bracketed_newton(x, h, dh, lo, hi):
 
 
 @njit(inline="always")
-def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
+def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, edge, newtonian, p):
     """:func:`wave_node` with its per-string constants given (wave_step computes them once per step): ``z2`` = 2 Z,
+    ``inv`` = 1/(2 Z + c) (pack_waves keeps it per node: the linear root's division, on the path of every solve,
+    is a multiplication),
     ``rho_s`` the static/dynamic ratio, ``g`` = r_tj / v_w [s/rad], ``edge`` = |the mud's torque at the stick band's
     edge| [N m], ``newtonian`` whether the mud is Newtonian (its torque c w)."""
     load = z2 * wf
@@ -505,7 +510,7 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
         return 0.0, hold(load, rho_s * tf)
     a = abs(wf)
     sg = 1.0 if wf > 0.0 else -1.0
-    x_lin = (z2 * a - tf) / (z2 + c)  # the root with the dynamic friction and a Newtonian mud
+    x_lin = (z2 * a - tf) * inv  # the root with the dynamic friction and a Newtonian mud
     if newtonian and WEAKENING_GONE <= x_lin * g and x_lin < a:  # the weakening has gone there: it is the root
         return sg * x_lin, sg * tf
     lo, hi = 0.0, a
@@ -534,7 +539,7 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
 
 
 @njit(inline="always")
-def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p):
+def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, edge, newtonian, p):
     """:func:`node_solve` for a node of the axial string (MODEL.md 9.9): its friction, of magnitude ``tf`` =
     r_tj mu N [N m] times the sliding law of the resultant sliding speed |(w r_tj, ``va``)| [m/s], acts against
     that velocity, so its torque is tf sl(|V|) (w r_tj)/|V|. The node holds at 0 while 2 Z wf stays within
@@ -549,7 +554,8 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, ne
     sg = 1.0 if wf > 0.0 else -1.0
     vv = va * va
     lo, hi = 0.0, a
-    x_lin = (z2 * a - tf) / (z2 + c)  # the root with the dynamic friction, a Newtonian mud and no axial sliding
+    x_lin = (z2 * a - tf) * inv  # the root with the dynamic friction, a Newtonian mud and no axial sliding (inv =
+    # 1/(z2 + c), as in node_solve)
     if newtonian and WEAKENING_GONE * vwp <= x_lin * rtj and x_lin < a:
         if vv == 0.0:  # exactly that root (node_solve's fast path)
             return sg * x_lin, sg * tf
@@ -558,7 +564,7 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, ne
             # eps = vv/y^2 the root is x_lin + tf (1 - dir(x_lin))/(z2 + c) to O(eps^2 tf/(z2 + c)), < 1e-8 of tf
             # /(z2 + c) here (one fixed-point step of the balance; dir = y/|V| and its change over the step are
             # O(eps))
-            x = x_lin + tf * (1.0 - y / math.sqrt(y * y + vv)) / (z2 + c)
+            x = x_lin + tf * (1.0 - y / math.sqrt(y * y + vv)) * inv
             y = x * rtj
             return sg * x, sg * tf * y / math.sqrt(y * y + vv)
         x = x_lin  # Newton from there
@@ -659,6 +665,7 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
     ss = b + AX.N_AX_SCALAR_STATE
     am = pa + AX.N_AX_SCALAR_PARAM
     ac = am + 3 * n + 1
+    ai = am + AX.AM_INV_MASS * n + 1  # the inverse masses
     band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
     gone = WEAKENING_GONE * vwp * (1.0 + 1e-15)  # (above the product's rounding: >= 40 v_w exactly)
     wob, wc, doc = AX.bit_and_block_rows(s, p, sa, ss, pa, n, s[R.S_PHI], ds, band, tau, True)
@@ -671,7 +678,7 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
         ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap[i], p[ac + i], rtj, band,
                                tau, rho_s, vwp, gone)
         ds[sa + i] = va
-        ds[sa + n + i] = (f_ext - ra) / p[am + i]
+        ds[sa + n + i] = (f_ext - ra) * p[ai + i]
         ta_above = ta_below
     R.drive_rhs(s, u, p, z * (s[R.S_WTD] - 2.0 * s[sw + WS_AU0]), ds, o)
     o[R.O_TZ] = s[sw + WS_TZ]
@@ -751,6 +758,7 @@ def wave_step(s, p, dt, ad, au, slot, cap):
     n = int(p[R.P_NEL])
     pw = int(p[R.P_WAVE])
     z, cells = p[pw], int(p[pw + 1])
+    pi = pw + 4 + 2 * n  # each node's 1/(2Z + c_i) (pack_waves)
     sw = R.N_STATE + 2 * n
     d0 = sw + WS_FR + 2 * n + 1
     u0 = d0 + cells
@@ -786,9 +794,10 @@ def wave_step(s, p, dt, ad, au, slot, cap):
                 f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)[1]
                 fa_req = f_ext - p[ac + i] * va + p[am + i] * va / tau
                 cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))
-            w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p)
+            w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, p[pi + i], rho_s, rtj, vwp, edge,
+                                    newtonian, p)
         else:
-            w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, rho_s, g, edge, newtonian, p)
+            w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, p[pi + i], rho_s, g, edge, newtonian, p)
         s[u0 + slot[i]] = w - ad[i]  # up into the segment above
         s[d0 + slot[i + 1]] = w - au[i + 1]  # down into the one below
         s[th0 + i] += 0.5 * dt * (w_old + w)
