@@ -65,7 +65,7 @@ try:  # pragma: no cover - exercised by whichever environment runs the tests
         function with array arguments otherwise increments and decrements their reference counts with atomic
         instructions, as does every array passed to an inlined function in a loop: at 200 string nodes that was
         half of a step's time (about 4 us of 8), and in the batch engine both threads contend for the one count
-        of the arrays whose rows they step (MODEL.md 7.7). numba refuses to compile such a function if it does
+        of the arrays whose rows they step (MODEL.md 7.6). numba refuses to compile such a function if it does
         allocate."""
         kwargs.setdefault("_nrt", False)
         return njit(*args, **kwargs)
