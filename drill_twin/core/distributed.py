@@ -32,7 +32,7 @@ from . import rotor as R
 from ._jit import kernel, njit
 from .contact import stribeck
 from .drive_control import pipe_impedance
-from .friction import KARNOPP, WEAKENING_GONE, exp_step, hold, sliding
+from .friction import KARNOPP, WEAKENING_GONE, hold, sliding
 from .params import Config
 from .rheology import NEWTONIAN, couette_per_length, fluid_torque, viscosity_of
 
@@ -331,14 +331,12 @@ def pack_waves(p: np.ndarray, cfg: Config) -> np.ndarray:
     n = int(p[R.P_NEL])
     m = wave_delays(cfg)
     pw = p.shape[0]
-    out = np.concatenate((p, np.zeros(2 + 2 * (n + 1) + n)))
+    out = np.concatenate((p, np.zeros(2 + 2 * (n + 1))))
     out[R.P_WAVE] = pw
-    z = out[pw] = pipe_impedance(cfg)
+    out[pw] = pipe_impedance(cfg)
     out[pw + 1] = float(m.sum())
     out[pw + 2:pw + 3 + n] = m
     out[pw + 3 + n:pw + 4 + 2 * n] = np.concatenate(([0], np.cumsum(m)[:-1]))
-    oc = P_EL + 2 * n + 1
-    out[pw + 4 + 2 * n:pw + 4 + 3 * n] = 1.0 / (2.0 * z + p[oc:oc + n])  # each node's 1/(2Z + c_i): node_solve
     return out
 
 
@@ -470,8 +468,7 @@ def wave_node(wf, w_prev, tf, c, p, z):
     rtj = p[R.P_RTJ]
     newtonian = int(p[R.P_FLUID]) == NEWTONIAN
     edge = abs(element_fluid(p[R.P_DV] / rtj, c, p))
-    return node_solve(wf, w_prev, tf, c, 2.0 * z, 1.0 / (2.0 * z + c), p[R.P_TZR], rtj / p[R.P_VWP], edge, newtonian,
-                      p)
+    return node_solve(wf, w_prev, tf, c, 2.0 * z, p[R.P_TZR], rtj / p[R.P_VWP], edge, newtonian, p)
 
 
 @njit(inline="always")
@@ -499,10 +496,8 @@ def bracketed_newton(x, h, dh, lo, hi):
 
 
 @njit(inline="always")
-def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, edge, newtonian, p):
+def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
     """:func:`wave_node` with its per-string constants given (wave_step computes them once per step): ``z2`` = 2 Z,
-    ``inv`` = 1/(2 Z + c) (pack_waves keeps it per node: the linear root's division, on the path of every solve,
-    is a multiplication),
     ``rho_s`` the static/dynamic ratio, ``g`` = r_tj / v_w [s/rad], ``edge`` = |the mud's torque at the stick band's
     edge| [N m], ``newtonian`` whether the mud is Newtonian (its torque c w)."""
     load = z2 * wf
@@ -510,15 +505,15 @@ def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, edge, newtonian, p):
         return 0.0, hold(load, rho_s * tf)
     a = abs(wf)
     sg = 1.0 if wf > 0.0 else -1.0
-    x_lin = (z2 * a - tf) * inv  # the root with the dynamic friction and a Newtonian mud
+    x_lin = (z2 * a - tf) / (z2 + c)  # the root with the dynamic friction and a Newtonian mud
     if newtonian and WEAKENING_GONE <= x_lin * g and x_lin < a:  # the weakening has gone there: it is the root
         return sg * x_lin, sg * tf
     lo, hi = 0.0, a
     x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
     tol = 1e-12 * (z2 * a + rho_s * tf)  # the balance's residual [N m] taken as converged: 1e-12 of its scale
-    xg = x * g
-    e = math.exp(-xg) if xg < WEAKENING_GONE else 0.0
+    e = 1.0
     for _ in range(60):
+        e = math.exp(-x * g) if x * g < WEAKENING_GONE else 0.0
         fl = c * x if newtonian else abs(element_fluid(x, c, p))
         h = z2 * (a - x) - fl - tf * (1.0 + (rho_s - 1.0) * e)
         if abs(h) <= tol:  # the friction below is then the one at this x, with its exponential
@@ -527,19 +522,12 @@ def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, edge, newtonian, p):
                                       + tf * (rho_s - 1.0) * g * e, lo, hi)
         if xn == x:  # the bracket has closed to rounding
             break
-        xng = xn * g
-        if xng >= WEAKENING_GONE:
-            e = 0.0
-        elif e == 0.0:
-            e = math.exp(-xng)
-        else:  # e^(-xn g) from e^(-x g): a series after Newton's first step (friction.exp_step)
-            e = exp_step(e, xng - xg)
-        x, xg = xn, xng
+        x = xn
     return sg * x, sg * tf * (1.0 + (rho_s - 1.0) * e)
 
 
 @njit(inline="always")
-def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, edge, newtonian, p):
+def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p):
     """:func:`node_solve` for a node of the axial string (MODEL.md 9.9): its friction, of magnitude ``tf`` =
     r_tj mu N [N m] times the sliding law of the resultant sliding speed |(w r_tj, ``va``)| [m/s], acts against
     that velocity, so its torque is tf sl(|V|) (w r_tj)/|V|. The node holds at 0 while 2 Z wf stays within
@@ -554,8 +542,7 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, edg
     sg = 1.0 if wf > 0.0 else -1.0
     vv = va * va
     lo, hi = 0.0, a
-    x_lin = (z2 * a - tf) * inv  # the root with the dynamic friction, a Newtonian mud and no axial sliding (inv =
-    # 1/(z2 + c), as in node_solve)
+    x_lin = (z2 * a - tf) / (z2 + c)  # the root with the dynamic friction, a Newtonian mud and no axial sliding
     if newtonian and WEAKENING_GONE * vwp <= x_lin * rtj and x_lin < a:
         if vv == 0.0:  # exactly that root (node_solve's fast path)
             return sg * x_lin, sg * tf
@@ -564,7 +551,7 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, edg
             # eps = vv/y^2 the root is x_lin + tf (1 - dir(x_lin))/(z2 + c) to O(eps^2 tf/(z2 + c)), < 1e-8 of tf
             # /(z2 + c) here (one fixed-point step of the balance; dir = y/|V| and its change over the step are
             # O(eps))
-            x = x_lin + tf * (1.0 - y / math.sqrt(y * y + vv)) * inv
+            x = x_lin + tf * (1.0 - y / math.sqrt(y * y + vv)) / (z2 + c)
             y = x * rtj
             return sg * x, sg * tf * y / math.sqrt(y * y + vv)
         x = x_lin  # Newton from there
@@ -665,7 +652,6 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
     ss = b + AX.N_AX_SCALAR_STATE
     am = pa + AX.N_AX_SCALAR_PARAM
     ac = am + 3 * n + 1
-    ai = am + AX.AM_INV_MASS * n + 1  # the inverse masses
     band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
     gone = WEAKENING_GONE * vwp * (1.0 + 1e-15)  # (above the product's rounding: >= 40 v_w exactly)
     wob, wc, doc = AX.bit_and_block_rows(s, p, sa, ss, pa, n, s[R.S_PHI], ds, band, tau, True)
@@ -678,7 +664,7 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
         ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap[i], p[ac + i], rtj, band,
                                tau, rho_s, vwp, gone)
         ds[sa + i] = va
-        ds[sa + n + i] = (f_ext - ra) * p[ai + i]
+        ds[sa + n + i] = (f_ext - ra) / p[am + i]
         ta_above = ta_below
     R.drive_rhs(s, u, p, z * (s[R.S_WTD] - 2.0 * s[sw + WS_AU0]), ds, o)
     o[R.O_TZ] = s[sw + WS_TZ]
@@ -758,7 +744,6 @@ def wave_step(s, p, dt, ad, au, slot, cap):
     n = int(p[R.P_NEL])
     pw = int(p[R.P_WAVE])
     z, cells = p[pw], int(p[pw + 1])
-    pi = pw + 4 + 2 * n  # each node's 1/(2Z + c_i) (pack_waves)
     sw = R.N_STATE + 2 * n
     d0 = sw + WS_FR + 2 * n + 1
     u0 = d0 + cells
@@ -794,10 +779,9 @@ def wave_step(s, p, dt, ad, au, slot, cap):
                 f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)[1]
                 fa_req = f_ext - p[ac + i] * va + p[am + i] * va / tau
                 cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))
-            w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, p[pi + i], rho_s, rtj, vwp, edge,
-                                    newtonian, p)
+            w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p)
         else:
-            w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, p[pi + i], rho_s, g, edge, newtonian, p)
+            w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, rho_s, g, edge, newtonian, p)
         s[u0 + slot[i]] = w - ad[i]  # up into the segment above
         s[d0 + slot[i + 1]] = w - au[i + 1]  # down into the one below
         s[th0 + i] += 0.5 * dt * (w_old + w)

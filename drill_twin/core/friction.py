@@ -38,22 +38,6 @@ def sliding(v: float, mu_s: float, mu_d: float, v_w: float) -> float:
     return mu if v > 0.0 else -mu
 
 
-#: exp_step's series bound: |d| <= 1e-3, where the truncated term d^5 / 120 is below 1e-17 (a tenth of a double's
-#: resolution)
-EXP_STEP_SERIES = 1e-3
-
-
-@njit(inline="always")
-def exp_step(e, d):
-    """e^(-(x + d)) from ``e`` = e^(-x): ``e`` times the Taylor series of e^(-d) to d^4 when |d| <= EXP_STEP_SERIES
-    (truncation below 1e-17 relative), else ``e`` times e^(-d). A Newton iteration of a node's balance moves the
-    speed by a small d after its first step: the exponential, the costliest operation of the solve, is then four
-    multiply-adds (MODEL.md 7.7)."""
-    if abs(d) <= EXP_STEP_SERIES:
-        return e * (1.0 - d * (1.0 - d * (0.5 - d * (1.0 / 6.0 - d * (1.0 / 24.0)))))
-    return e * math.exp(-d)
-
-
 @njit(inline="always")
 def hold(required: float, capacity: float) -> float:
     """The stick band's resisting load: ``required`` (what keeps the body at rest) capped at +/- ``capacity``."""
@@ -64,5 +48,4 @@ def hold(required: float, capacity: float) -> float:
     return required
 
 
-__all__ = ["EXP_STEP_SERIES", "FRICTION_MODELS", "KARNOPP", "REGULARISED", "WEAKENING_GONE", "exp_step", "hold",
-           "sliding"]
+__all__ = ["FRICTION_MODELS", "KARNOPP", "REGULARISED", "WEAKENING_GONE", "hold", "sliding"]

@@ -283,17 +283,3 @@ def test_energy_balance_of_the_characteristics_scheme_through_stick_and_slip():
     assert bha_max > 1.0, "the BHA must turn: its end's coupling is part of the books"
     assert work > 1e4
     assert abs(balance) <= 1e-4 * work, (balance, work, coupling)
-
-
-def test_exp_step_matches_the_exponential_to_a_few_ulps():
-    """friction.exp_step (the node solve's exponential after Newton's first step) against math.exp: on both
-    sides of its series bound, for steps up and down and for tiny and ordinary e. The reference e^-(x + d) carries
-    the rounding of x + d times the condition number x + d, so the bound is relative to that."""
-    from drill_twin.core.friction import EXP_STEP_SERIES, exp_step
-
-    for x in (0.0, 0.3, 2.0, 17.0, 39.0):
-        e = math.exp(-x)
-        for d in (0.0, 1e-12, -1e-9, 3e-6, -2e-4, EXP_STEP_SERIES, -EXP_STEP_SERIES, 1.5e-3, -0.4, 2.0):
-            exact = math.exp(-(x + d))
-            err = abs(exp_step(e, d) - exact) / exact
-            assert err <= 4e-16 * (2.0 + abs(x + d)), (x, d, err)
