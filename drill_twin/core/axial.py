@@ -90,8 +90,11 @@ AX_TAIL_NAMES = ("added_pipe_m", "block_shift_m")
  AP_VMAX, AP_AMAX, AP_HOOKREF, AP_BITM, AP_RBIT) = range(19)
 N_AX_SCALAR_PARAM = 19
 # ... then per element: mass (N), spring stiffness (N+1: hook-0, 0-1, ..., (N-1)-BHA), gravity (N), drag (N), and
-# the soft-string wall force's geometry (N each): |d|^2, d.q, |q|^2 and the friction factor mu (normal_force).
-N_EL_ARRAYS = 7  # per-element arrays of length N (the springs' has N + 1)
+# the soft-string wall force's geometry (N each): |d|^2, d.q, |q|^2 and the friction factor mu (normal_force), and
+# 1/mass (N; AM_INV_MASS: the characteristics scheme's RK4 rows multiply by it, a division per row costing about
+# a sixth of the axial step, MODEL.md 9.9).
+N_EL_ARRAYS = 8  # per-element arrays of length N (the springs' has N + 1)
+AM_INV_MASS = 8  # the inverse masses' offset from the element arrays' start, in units of N (then + 1)
 
 
 @njit(inline="always")

@@ -150,6 +150,7 @@ def pack_axial(p_tors: np.ndarray, cfg: Config, ax: AxialElements) -> np.ndarray
     q[m0 + 3 * n + 1:m0 + 4 * n + 1] = ax.drag_n_s_m
     for k, arr in enumerate((ax.tangent_change_sq, ax.tangent_change_dot_load, ax.load_sq, ax.friction)):
         q[m0 + (4 + k) * n + 1:m0 + (5 + k) * n + 1] = arr
+    q[m0 + AX.AM_INV_MASS * n + 1:m0 + (AX.AM_INV_MASS + 1) * n + 1] = 1.0 / ax.mass_kg
     return p
 
 

@@ -32,7 +32,7 @@ from . import rotor as R
 from ._jit import kernel, njit
 from .contact import stribeck
 from .drive_control import pipe_impedance
-from .friction import KARNOPP, WEAKENING_GONE, hold, sliding
+from .friction import KARNOPP, SOLVE_TOL, WEAKENING_GONE, exp_step, hold, linear_root_from, sliding
 from .params import Config
 from .rheology import NEWTONIAN, couette_per_length, fluid_torque, viscosity_of
 
@@ -218,7 +218,7 @@ def rhs(s, u, p, ds, o):
         return
     if p[R.P_WAVE] != 0.0:
         if p[R.P_AX] != 0.0:  # the friction capacities at this state (advance holds those of the step's start)
-            cap = np.empty(n)
+            cap = np.empty(AXIAL_SCRATCH * n)
             wave_axial_capacity(s, p, cap)
             rhs_wave_axial(s, u, p, ds, o, cap)
         else:
@@ -331,12 +331,14 @@ def pack_waves(p: np.ndarray, cfg: Config) -> np.ndarray:
     n = int(p[R.P_NEL])
     m = wave_delays(cfg)
     pw = p.shape[0]
-    out = np.concatenate((p, np.zeros(2 + 2 * (n + 1))))
+    out = np.concatenate((p, np.zeros(2 + 2 * (n + 1) + n)))
     out[R.P_WAVE] = pw
-    out[pw] = pipe_impedance(cfg)
+    z = out[pw] = pipe_impedance(cfg)
     out[pw + 1] = float(m.sum())
     out[pw + 2:pw + 3 + n] = m
     out[pw + 3 + n:pw + 4 + 2 * n] = np.concatenate(([0], np.cumsum(m)[:-1]))
+    oc = P_EL + 2 * n + 1
+    out[pw + 4 + 2 * n:pw + 4 + 3 * n] = 1.0 / (2.0 * z + p[oc:oc + n])  # each node's 1/(2Z + c_i): node_solve
     return out
 
 
@@ -468,7 +470,8 @@ def wave_node(wf, w_prev, tf, c, p, z):
     rtj = p[R.P_RTJ]
     newtonian = int(p[R.P_FLUID]) == NEWTONIAN
     edge = abs(element_fluid(p[R.P_DV] / rtj, c, p))
-    return node_solve(wf, w_prev, tf, c, 2.0 * z, p[R.P_TZR], rtj / p[R.P_VWP], edge, newtonian, p)
+    return node_solve(wf, w_prev, tf, c, 2.0 * z, 1.0 / (2.0 * z + c), p[R.P_TZR], rtj / p[R.P_VWP],
+                      linear_root_from(p[R.P_TZR]), edge, newtonian, p)
 
 
 @njit(inline="always")
@@ -496,24 +499,27 @@ def bracketed_newton(x, h, dh, lo, hi):
 
 
 @njit(inline="always")
-def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
+def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonian, p):
     """:func:`wave_node` with its per-string constants given (wave_step computes them once per step): ``z2`` = 2 Z,
-    ``rho_s`` the static/dynamic ratio, ``g`` = r_tj / v_w [s/rad], ``edge`` = |the mud's torque at the stick band's
+    ``inv`` = 1/(2 Z + c) (pack_waves keeps it per node: the linear root's division, on the path of every solve,
+    is a multiplication),
+    ``rho_s`` the static/dynamic ratio, ``g`` = r_tj / v_w [s/rad], ``lin`` = friction.linear_root_from(rho_s) (the
+    g x from which the linear root passes the convergence test), ``edge`` = |the mud's torque at the stick band's
     edge| [N m], ``newtonian`` whether the mud is Newtonian (its torque c w)."""
     load = z2 * wf
     if abs(load) <= rho_s * tf + edge:
         return 0.0, hold(load, rho_s * tf)
     a = abs(wf)
     sg = 1.0 if wf > 0.0 else -1.0
-    x_lin = (z2 * a - tf) / (z2 + c)  # the root with the dynamic friction and a Newtonian mud
-    if newtonian and WEAKENING_GONE <= x_lin * g and x_lin < a:  # the weakening has gone there: it is the root
+    x_lin = (z2 * a - tf) * inv  # the root with the dynamic friction and a Newtonian mud
+    if newtonian and lin <= x_lin * g and x_lin < a:  # the weakening is within the test there: it is the root
         return sg * x_lin, sg * tf
     lo, hi = 0.0, a
     x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
-    tol = 1e-12 * (z2 * a + rho_s * tf)  # the balance's residual [N m] taken as converged: 1e-12 of its scale
-    e = 1.0
+    tol = SOLVE_TOL * (z2 * a + rho_s * tf)  # the balance's residual [N m] taken as converged: 1e-12 of its scale
+    xg = x * g
+    e = math.exp(-xg) if xg < WEAKENING_GONE else 0.0
     for _ in range(60):
-        e = math.exp(-x * g) if x * g < WEAKENING_GONE else 0.0
         fl = c * x if newtonian else abs(element_fluid(x, c, p))
         h = z2 * (a - x) - fl - tf * (1.0 + (rho_s - 1.0) * e)
         if abs(h) <= tol:  # the friction below is then the one at this x, with its exponential
@@ -522,18 +528,26 @@ def node_solve(wf, w_prev, tf, c, z2, rho_s, g, edge, newtonian, p):
                                       + tf * (rho_s - 1.0) * g * e, lo, hi)
         if xn == x:  # the bracket has closed to rounding
             break
-        x = xn
+        xng = xn * g
+        if xng >= WEAKENING_GONE:
+            e = 0.0
+        elif e == 0.0:
+            e = math.exp(-xng)
+        else:  # e^(-xn g) from e^(-x g): a series after Newton's first step (friction.exp_step)
+            e = exp_step(e, xng - xg)
+        x, xg = xn, xng
     return sg * x, sg * tf * (1.0 + (rho_s - 1.0) * e)
 
 
 @njit(inline="always")
-def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p):
+def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, lin, edge, newtonian, p):
     """:func:`node_solve` for a node of the axial string (MODEL.md 9.9): its friction, of magnitude ``tf`` =
     r_tj mu N [N m] times the sliding law of the resultant sliding speed |(w r_tj, ``va``)| [m/s], acts against
     that velocity, so its torque is tf sl(|V|) (w r_tj)/|V|. The node holds at 0 while 2 Z wf stays within
     ``cap_t`` [N m] (what the axial hold leaves of the static capacity, plus the mud's yield ``edge``; ``cap_t`` < 0:
     the node slides axially and cannot be held); else it turns at the root of the balance
-    2 Z (wf - w) = fluid(w) + friction(w), by Newton's method inside the bracket (0, |wf|).
+    2 Z (wf - w) = fluid(w) + friction(w), by Newton's method inside the bracket (0, |wf|). ``lin`` =
+    friction.linear_root_from(rho_s), as for node_solve (wave_step computes it once per step).
     Returns (speed [rad/s], friction torque [N m])."""
     load = z2 * wf
     if cap_t >= 0.0 and abs(load) <= cap_t + edge:
@@ -542,8 +556,10 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, ne
     sg = 1.0 if wf > 0.0 else -1.0
     vv = va * va
     lo, hi = 0.0, a
-    x_lin = (z2 * a - tf) / (z2 + c)  # the root with the dynamic friction, a Newtonian mud and no axial sliding
-    if newtonian and WEAKENING_GONE * vwp <= x_lin * rtj and x_lin < a:
+    x_lin = (z2 * a - tf) * inv  # the root with the dynamic friction, a Newtonian mud and no axial sliding (inv =
+    # 1/(z2 + c), as in node_solve)
+    if newtonian and lin * vwp <= x_lin * rtj and x_lin < a:  # (node_solve's bound: the
+        # weakening at |V| >= x_lin r_tj is within the solve's test)
         if vv == 0.0:  # exactly that root (node_solve's fast path)
             return sg * x_lin, sg * tf
         y = x_lin * rtj
@@ -551,21 +567,29 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, rho_s, rtj, vwp, edge, ne
             # eps = vv/y^2 the root is x_lin + tf (1 - dir(x_lin))/(z2 + c) to O(eps^2 tf/(z2 + c)), < 1e-8 of tf
             # /(z2 + c) here (one fixed-point step of the balance; dir = y/|V| and its change over the step are
             # O(eps))
-            x = x_lin + tf * (1.0 - y / math.sqrt(y * y + vv)) / (z2 + c)
+            x = x_lin + tf * (1.0 - y / math.sqrt(y * y + vv)) * inv
             y = x * rtj
             return sg * x, sg * tf * y / math.sqrt(y * y + vv)
         x = x_lin  # Newton from there
     else:
         x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
-    tol = 1e-12 * (z2 * a + rho_s * tf)
+    tol = SOLVE_TOL * (z2 * a + rho_s * tf)
     fr = 0.0
+    e, sp_e = 0.0, -1.0  # the exponential e^(-sp_e / v_w) of the last iteration (none yet)
+    gone = WEAKENING_GONE * vwp
     for _ in range(60):
         y = x * rtj
         sp = math.sqrt(y * y + vv)
         if sp == 0.0:  # not turning, not sliding axially: the friction's direction is the load's
             dirn, cross, sl, dsl = 1.0, 0.0, rho_s, 0.0
         else:
-            e = math.exp(-sp / vwp) if sp < WEAKENING_GONE * vwp else 0.0
+            if sp >= gone:
+                e = 0.0
+            elif e == 0.0 or sp_e < 0.0:
+                e = math.exp(-sp / vwp)
+            else:  # from the last iteration's: a series after Newton's first step (friction.exp_step, as node_solve)
+                e = exp_step(e, (sp - sp_e) / vwp)
+            sp_e = sp
             dirn, cross = y / sp, vv / (sp * sp * sp)
             sl, dsl = 1.0 + (rho_s - 1.0) * e, -(rho_s - 1.0) * e / vwp
         fr = tf * sl * dirn
@@ -592,15 +616,22 @@ def axial_start(p):
     return sa
 
 
+#: Entries per element of the axial string's step scratch (wave_axial_capacity, integrate.advance): its dynamic
+#: friction mu N [N], its resultant sliding speed at the step's start [m/s] and the weakening's exponential there.
+AXIAL_SCRATCH = 3
+
+
 @njit(inline="always")
-def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, vwp, gone):
+def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, vwp, gone, sp0, e0):
     """The resisting axial force [N] (the mud's drag + the wall friction) on the element of a node turning at ``w``
     [rad/s] with friction torque ``fr_t`` [N m] (both of the node's last solve), sliding axially at ``va`` [m/s]
     under the axial force ``f_ext`` [N] (springs + weight), mass ``m``, dynamic friction force ``cap_f`` = mu N [N],
     mud drag ``cax`` [N s/m]: the friction against the resultant velocity (w r_tj, va), inside the stick band the
     force that holds it, the vector (fr_t / r_tj, axial) capped at rho_s mu N as in axial.resist2. ``gone`` [m/s]:
-    a sliding speed at or beyond which friction.sliding's |v|/v_w is >= WEAKENING_GONE for certain (>= 40 v_w
-    exactly)."""
+    the sliding speed from which the weakening is dropped, friction.linear_root_from(rho_s) v_w: there
+    (rho_s - 1) e^(-|V|/v_w) <= 1e-12 rho_s, the relative residual the node solves accept (MODEL.md 9.9). ``sp0``,
+    ``e0``: the resultant sliding speed at the step's start and e^(-sp0 / v_w) (wave_axial_capacity; e0 = 0 where
+    it was not taken): the stage's exponential is carried from it (friction.exp_step)."""
     vt = w * rtj
     speed = math.sqrt(vt * vt + va * va)
     fla = cax * va
@@ -612,25 +643,38 @@ def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, 
         if mag <= cap:
             return fa_req + fla
         return fa_req * (cap / mag) + fla
-    if speed >= gone:  # sliding's mu_d = 1 exactly, without its division |v|/v_w (the same sum, bit for bit)
+    if speed >= gone:  # the dynamic friction, without the exponential and the division |v|/v_w
         return fla + cap_f * va / speed
-    return fla + cap_f * sliding(speed, rho_s, 1.0, vwp) * va / speed
+    # friction.sliding(speed, rho_s, 1, v_w), its exponential carried from the step's start: within a step the
+    # stage's sliding speed moves by little while the node's rotation is held (MODEL.md 9.9)
+    e = exp_step(e0, (speed - sp0) / vwp) if e0 != 0.0 else math.exp(-speed / vwp)
+    return fla + cap_f * (1.0 + (rho_s - 1.0) * e) * va / speed
 
 
 @kernel
 def wave_axial_capacity(s, p, cap):
-    """Each element's dynamic wall friction mu_i N_i [N] at state ``s`` into ``cap`` (N,) (axial.element_capacity,
-    from the mean tension of its springs). The characteristics scheme holds it over a step, from the step's start
-    (integrate.advance; MODEL.md 9.9): the RK4 stages of the axial rows and the wave step's node solves read it."""
+    """The axial string's step scratch at state ``s`` into ``cap`` (AXIAL_SCRATCH x N): each element's dynamic wall
+    friction mu_i N_i [N] (axial.element_capacity, from the mean tension of its springs), then its resultant sliding
+    speed |(w_i r_tj, v_i)| [m/s] and, where it slides below the weakening's cut (node_axial_resist's ``gone``),
+    e^(-speed / v_w) (else 0). The characteristics scheme holds them over a step, from the step's start
+    (integrate.advance; MODEL.md 9.9): the RK4 stages of the axial rows and the wave step's node solves read the
+    capacity, the stages carry their exponential from the speed's."""
     n = int(p[R.P_NEL])
     pa = int(p[R.P_AX])
     sa = axial_start(p)
     am = pa + AX.N_AX_SCALAR_PARAM
+    w0 = R.N_STATE + n
+    rtj, vwp, band = p[R.P_RTJ], p[R.P_VWP], p[R.P_DV]
+    gone = linear_root_from(p[R.P_TZR]) * vwp
     ta_above = AX.hook_load(s, p, sa, pa, n)
     for i in range(n):
         ta_below, _ = AX.element_springs(s, p, sa, am, n, i, ta_above)
         cap[i] = AX.element_capacity(p, am, n, i, ta_above, ta_below)
         ta_above = ta_below
+        vt, va = s[w0 + i] * rtj, s[sa + n + i]
+        sp = math.sqrt(vt * vt + va * va)
+        cap[n + i] = sp
+        cap[2 * n + i] = math.exp(-sp / vwp) if band <= sp < gone else 0.0
 
 
 @kernel
@@ -638,10 +682,10 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
     """The rows the RK4 step takes under the characteristics scheme with the axial string (MODEL.md 9.9): the top
     drive's and the BHA's (the BHA with the bit force of the depth of cut), the BHA's and the elements' axial rows
     (each element's friction against the resultant velocity with its node's speed and friction torque held from
-    the last wave step, and its dynamic friction mu_i N_i ``cap`` (N,) [N] held from the step's start,
-    wave_axial_capacity), the block; the held scalars (block velocity, autodriller integral, the sweep) have zero
-    rate, and the cut surface and the lengthening after them are not integrated (integrate.advance holds them).
-    The torsional nodes are solved by wave_step."""
+    the last wave step, and its dynamic friction mu_i N_i, sliding speed and exponential ``cap`` (the step scratch,
+    AXIAL_SCRATCH x N) held from the step's start, wave_axial_capacity), the block; the held scalars (block
+    velocity, autodriller integral, the sweep) have zero rate, and the cut surface and the lengthening after them
+    are not integrated (integrate.advance holds them). The torsional nodes are solved by wave_step."""
     n = int(p[R.P_NEL])
     z = p[int(p[R.P_WAVE])]
     sw = R.N_STATE + 2 * n
@@ -652,8 +696,9 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
     ss = b + AX.N_AX_SCALAR_STATE
     am = pa + AX.N_AX_SCALAR_PARAM
     ac = am + 3 * n + 1
+    ai = am + AX.AM_INV_MASS * n + 1  # the inverse masses
     band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
-    gone = WEAKENING_GONE * vwp * (1.0 + 1e-15)  # (above the product's rounding: >= 40 v_w exactly)
+    gone = linear_root_from(rho_s) * vwp  # the weakening within 1e-12 rho_s of the friction from there
     wob, wc, doc = AX.bit_and_block_rows(s, p, sa, ss, pa, n, s[R.S_PHI], ds, band, tau, True)
     R.bha_rhs(s, u, p, z * (2.0 * s[sw + WS_ADN] - s[R.S_W]), 0.0, ds, o, wob, wc)
     hook = AX.hook_load(s, p, sa, pa, n)
@@ -662,9 +707,9 @@ def rhs_wave_axial(s, u, p, ds, o, cap):
         ta_below, f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)
         va = s[sa + n + i]
         ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap[i], p[ac + i], rtj, band,
-                               tau, rho_s, vwp, gone)
+                               tau, rho_s, vwp, gone, cap[n + i], cap[2 * n + i])
         ds[sa + i] = va
-        ds[sa + n + i] = (f_ext - ra) / p[am + i]
+        ds[sa + n + i] = (f_ext - ra) * p[ai + i]
         ta_above = ta_below
     R.drive_rhs(s, u, p, z * (s[R.S_WTD] - 2.0 * s[sw + WS_AU0]), ds, o)
     o[R.O_TZ] = s[sw + WS_TZ]
@@ -737,13 +782,14 @@ def wave_cells_restore(s, p, ad, au, slot):
 @kernel
 def wave_step(s, p, dt, ad, au, slot, cap):
     """After the RK4 step of the top drive and the BHA (and of the axial string's rows): send their waves, solve
-    every node (node_solve; with the axial string node_solve_axial, the friction's capacity ``cap`` (N,) [N] the
-    one the RK4 stages held, of the step's start (wave_axial_capacity), its direction from the element's axial
+    every node (node_solve; with the axial string node_solve_axial, the friction's capacity (the first N of ``cap``)
+    [N] the one the RK4 stages held, of the step's start (wave_axial_capacity), its direction from the element's axial
     speed at the step's end; without it ``cap`` is not read) and send its waves into the cells ``slot`` that
     wave_arrivals read, integrate the node angles (trapezoid), keep the frictions and torques, count the step."""
     n = int(p[R.P_NEL])
     pw = int(p[R.P_WAVE])
     z, cells = p[pw], int(p[pw + 1])
+    pi = pw + 4 + 2 * n  # each node's 1/(2Z + c_i) (pack_waves)
     sw = R.N_STATE + 2 * n
     d0 = sw + WS_FR + 2 * n + 1
     u0 = d0 + cells
@@ -751,7 +797,7 @@ def wave_step(s, p, dt, ad, au, slot, cap):
     th0, w0 = R.N_STATE, R.N_STATE + n
     z2, rho_s, rtj = 2.0 * z, p[R.P_TZR], p[R.P_RTJ]
     vwp, band, tau = p[R.P_VWP], p[R.P_DV], p[R.P_TAU]
-    g, band_w = rtj / vwp, band / rtj
+    g, band_w, lin = rtj / vwp, band / rtj, linear_root_from(rho_s)
     newtonian = int(p[R.P_FLUID]) == NEWTONIAN
     edge_rheology = 0.0 if newtonian else abs(element_fluid(band_w, 0.0, p))  # (no c in a non-Newtonian torque)
     pa = int(p[R.P_AX])
@@ -779,9 +825,11 @@ def wave_step(s, p, dt, ad, au, slot, cap):
                 f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)[1]
                 fa_req = f_ext - p[ac + i] * va + p[am + i] * va / tau
                 cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))
-            w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, rho_s, rtj, vwp, edge, newtonian, p)
+            w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, p[pi + i], rho_s, rtj, vwp, lin,
+                                    edge, newtonian, p)
         else:
-            w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, rho_s, g, edge, newtonian, p)
+            w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, p[pi + i], rho_s, g, lin, edge, newtonian,
+                              p)
         s[u0 + slot[i]] = w - ad[i]  # up into the segment above
         s[d0 + slot[i + 1]] = w - au[i + 1]  # down into the one below
         s[th0 + i] += 0.5 * dt * (w_old + w)
@@ -795,7 +843,7 @@ def wave_step(s, p, dt, ad, au, slot, cap):
     s[sw + WS_TZ] = total
 
 
-__all__ = ["P_EL", "axial_start", "lengthened_waves", "node_axial_resist", "node_solve_axial", "rhs_wave_axial", "wave_axial_capacity", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
+__all__ = ["AXIAL_SCRATCH", "P_EL", "axial_start", "lengthened_waves", "node_axial_resist", "node_solve_axial", "rhs_wave_axial", "wave_axial_capacity", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
            "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves",
            "next_wave_phases", "node_solve", "rhs_wave", "wave_arrivals", "wave_arrivals_at", "wave_phases", "wave_cells_restore", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
            "spring_torques", "state_size", "string_elements"]

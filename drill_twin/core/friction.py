@@ -24,6 +24,20 @@ FRICTION_MODELS = {"regularised": REGULARISED, "karnopp": KARNOPP}
 #: x = |v|/v_w (or g x in distributed.node_solve) beyond which the velocity weakening e^-x is taken as 0:
 #: e^-40 = 4.3e-18, below a double's resolution of 1.
 WEAKENING_GONE = 40.0
+#: The node solves' convergence test (distributed.node_solve): a balance's residual within SOLVE_TOL of its scale.
+SOLVE_TOL = 1e-12
+
+
+@njit(inline="always")
+def linear_root_from(rho_s: float) -> float:
+    """g x beyond which distributed.node_solve takes its linear root (the dynamic friction, the weakening dropped)
+    without iterating: there the root's residual |tf (rho_s - 1) e^(-g x)| is within SOLVE_TOL rho_s tf, inside the
+    solve's own convergence test SOLVE_TOL (2 Z |wf| + rho_s tf), so Newton's method would accept it as it is.
+    ln(|rho_s - 1| / (SOLVE_TOL rho_s)): 26.0 at rho_s = 1.25 (MODEL.md 7.7); 0 without weakening (rho_s = 1);
+    never beyond WEAKENING_GONE."""
+    if rho_s == 1.0:
+        return 0.0
+    return min(WEAKENING_GONE, math.log(abs(rho_s - 1.0) / (SOLVE_TOL * rho_s)))
 
 
 @njit(inline="always")
@@ -38,6 +52,22 @@ def sliding(v: float, mu_s: float, mu_d: float, v_w: float) -> float:
     return mu if v > 0.0 else -mu
 
 
+#: exp_step's series bound: |d| <= 1e-3, where the truncated term d^5 / 120 is below 1e-17 (a tenth of a double's
+#: resolution)
+EXP_STEP_SERIES = 1e-3
+
+
+@njit(inline="always")
+def exp_step(e, d):
+    """e^(-(x + d)) from ``e`` = e^(-x): ``e`` times the Taylor series of e^(-d) to d^4 when |d| <= EXP_STEP_SERIES
+    (truncation below 1e-17 relative), else ``e`` times e^(-d). A Newton iteration of a node's balance moves the
+    speed by a small d after its first step: the exponential, the costliest operation of the solve, is then four
+    multiply-adds (MODEL.md 7.7)."""
+    if abs(d) <= EXP_STEP_SERIES:
+        return e * (1.0 - d * (1.0 - d * (0.5 - d * (1.0 / 6.0 - d * (1.0 / 24.0)))))
+    return e * math.exp(-d)
+
+
 @njit(inline="always")
 def hold(required: float, capacity: float) -> float:
     """The stick band's resisting load: ``required`` (what keeps the body at rest) capped at +/- ``capacity``."""
@@ -48,4 +78,5 @@ def hold(required: float, capacity: float) -> float:
     return required
 
 
-__all__ = ["FRICTION_MODELS", "KARNOPP", "REGULARISED", "WEAKENING_GONE", "hold", "sliding"]
+__all__ = ["EXP_STEP_SERIES", "FRICTION_MODELS", "KARNOPP", "REGULARISED", "SOLVE_TOL", "WEAKENING_GONE", "exp_step",
+           "hold", "linear_root_from", "sliding"]

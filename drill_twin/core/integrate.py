@@ -12,8 +12,8 @@ import numpy as np
 
 from . import axial as AX
 from ._jit import kernel, njit, prange
-from .distributed import (N_WAVE_HEAD, WS_FR, axial_start, next_wave_phases, rhs, rhs_wave_axial, wave_arrivals_at,
-                          wave_axial_capacity, wave_cells_restore, wave_phases, wave_step)
+from .distributed import (AXIAL_SCRATCH, N_WAVE_HEAD, WS_FR, axial_start, next_wave_phases, rhs, rhs_wave_axial,
+                          wave_arrivals_at, wave_axial_capacity, wave_cells_restore, wave_phases, wave_step)
 from .drive_control import C_TMEAS, drive_inputs
 from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, O_WOB, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
                     S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, P_WAVE, finish_outputs)
@@ -46,8 +46,9 @@ def _rhs(s, u, p, ds, o, cap):
 def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, a0, a1, cap):
     """Advance the first ``n`` entries of ``s`` and those in [``a0``, ``a1``) in place by one RK4 step of ``dt``
     [s] (all of them, except under the characteristics scheme, whose nodes are solved by distributed.wave_step and
-    whose held entries ``tmp`` already carries; with the axial string, [a0, a1) is its block and ``cap`` (N,) the
-    elements' friction capacities the stages hold, else ``cap`` is empty).
+    whose held entries ``tmp`` already carries; with the axial string, [a0, a1) is its block and ``cap``
+    (AXIAL_SCRATCH x N) the elements' friction capacities, sliding speeds and exponentials the stages hold, else
+    ``cap`` is empty).
 
     ``o`` receives the outputs at the step's start, ``o2`` is scratch for those of the inner stages.
     """
@@ -139,7 +140,7 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     # the elements' friction capacities mu_i N_i of the axial string on the lines, held over a step from its start
     # (MODEL.md 9.9: the normal force held as the node speeds and frictions are; a function of the step's start, so
     # that a run split into several calls is the same run)
-    cap = np.empty(n_el if a1 else 0)
+    cap = np.empty(AXIAL_SCRATCH * n_el if a1 else 0)
     autodriller = pa != 0 and int(p[pa + AX.AP_MODE]) == AX.HOIST_AUTODRILLER
     for k in range(n_steps):
         for i in range(n_head):

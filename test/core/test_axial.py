@@ -432,7 +432,7 @@ def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
     rows = np.r_[0:R.N_STATE, sa:ss]  # what the RK4 step integrates (the cut surface is held)
     ad, au, slot = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1, dtype=np.int64)
     ds, o, ue = np.zeros(s.shape[0]), np.zeros(R.N_OUT), np.zeros(R.N_INPUT)
-    cap = np.empty(n)  # the elements' mu N, held over each step from its start
+    cap = np.empty(D.AXIAL_SCRATCH * n)  # the elements' mu N (and sliding speed, exponential), held over each step
 
     def energy(st):
         return z * dt * float(np.sum(st[d0:d0 + 2 * cells] ** 2)) + _bha_energy(st, sim) + _axial_only_energy(st, p)

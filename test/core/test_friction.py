@@ -283,3 +283,54 @@ def test_energy_balance_of_the_characteristics_scheme_through_stick_and_slip():
     assert bha_max > 1.0, "the BHA must turn: its end's coupling is part of the books"
     assert work > 1e4
     assert abs(balance) <= 1e-4 * work, (balance, work, coupling)
+
+
+def test_exp_step_matches_the_exponential_to_a_few_ulps():
+    """friction.exp_step (the node solve's exponential after Newton's first step) against math.exp: on both
+    sides of its series bound, for steps up and down and for tiny and ordinary e. The reference e^-(x + d) carries
+    the rounding of x + d times the condition number x + d, so the bound is relative to that."""
+    from drill_twin.core.friction import EXP_STEP_SERIES, exp_step
+
+    for x in (0.0, 0.3, 2.0, 17.0, 39.0):
+        e = math.exp(-x)
+        for d in (0.0, 1e-12, -1e-9, 3e-6, -2e-4, EXP_STEP_SERIES, -EXP_STEP_SERIES, 1.5e-3, -0.4, 2.0):
+            exact = math.exp(-(x + d))
+            err = abs(exp_step(e, d) - exact) / exact
+            assert err <= 4e-16 * (2.0 + abs(x + d)), (x, d, err)
+
+
+def test_the_linear_root_passes_the_solves_own_test():
+    """distributed.node_solve takes the linear root (the dynamic friction, the weakening dropped) without iterating
+    where g x >= friction.linear_root_from(rho_s): its residual tf (rho_s - 1) e^(-g x) is there within the solve's
+    convergence test, and the iterated root (the bound moved to 40, as before session 14) is the same within that
+    tolerance. Below the bound the residual of the linear root exceeds 1e-12 rho_s tf (the test's floor): the bound
+    is not looser than it needs to be."""
+    import numpy as np
+
+    from drill_twin.core.distributed import node_solve
+    from drill_twin.core.friction import SOLVE_TOL, WEAKENING_GONE, linear_root_from
+
+    p = np.zeros(64)
+    rng = np.random.default_rng(3)
+    assert linear_root_from(1.0) == 0.0
+    assert linear_root_from(7.0 / 6.0) == pytest.approx(25.68, abs=0.01)  # the shipped pipe's ratio
+    for rho_s in (1.05, 7.0 / 6.0, 1.5, 2.0):
+        lin = linear_root_from(rho_s)
+        assert 20.0 < lin < WEAKENING_GONE
+        for _ in range(200):
+            z2, tf, c, g = 1020.0, rng.uniform(50.0, 2000.0), rng.uniform(0.0, 20.0), rng.uniform(2.0, 8.0)
+            x_target = rng.uniform(0.9, 1.3) * lin / g  # the linear root on both sides of the bound
+            wf = (x_target * (z2 + c) + tf) / z2
+            inv = 1.0 / (z2 + c)
+            x_lin = (z2 * wf - tf) * inv  # as node_solve forms it
+            w, f = node_solve(wf, x_lin, tf, c, z2, inv, rho_s, g, lin, 0.0, True, p)
+            tol = SOLVE_TOL * (z2 * wf + rho_s * tf)
+            residual = tf * (rho_s - 1.0) * math.exp(-g * x_lin)
+            w_iter, _ = node_solve(wf, x_lin, tf, c, z2, inv, rho_s, g, WEAKENING_GONE, 0.0, True, p)
+            if g * x_lin >= lin:
+                assert w == x_lin and f == tf
+                assert residual <= tol
+                assert abs(w_iter - w) * (z2 + c) <= 2.0 * tol
+            else:
+                assert residual > SOLVE_TOL * rho_s * tf
+                assert abs(z2 * (wf - w) - c * w - f) <= tol  # the iterated root
