@@ -87,6 +87,25 @@ def noise_seeds(n: int, drilling_s: float) -> None:
           f"{np.mean(errors):.1f} %)")
 
 
+def trajectories(n: int, drilling_s: float) -> None:
+    """The stick-slip 10-Hz case on ``n`` trajectories of the truth (validation.Case.trajectory) with the tests'
+    noise draw (seed 0): the spread of the bit speed's error that one trajectory does not show. 4 members (the bit
+    speed is the waves', which do not depend on them)."""
+    from drill_twin.core.params import SimParams
+    from drill_twin.core.simulator import procedure_end_s
+    from drill_twin.follow.settings import FollowSettings
+    from drill_twin.follow.validation import Case, follow_case, score
+
+    start = procedure_end_s(SimParams())
+    errors = []
+    for k in range(n):
+        truth, est, _ = follow_case(Case(STICK_SLIP_RPM).trajectory(k), drilling_s, 10.0, FollowSettings(members=4))
+        errors.append(100 * score(truth, est, start).bit_rms_fraction)
+        print(f"  stick-slip, 10 Hz, trajectory {k}: bit RMS error {errors[-1]:.2f} %", flush=True)
+    print(f"stick-slip bit RMS error over {n} trajectories: {min(errors):.1f}-{max(errors):.1f} % (mean "
+          f"{np.mean(errors):.2f} %, std {np.std(errors):.2f} %)")
+
+
 def real_time(seconds: float) -> None:
     from drill_twin.follow.follower import RigFollower
     from drill_twin.follow.synthetic import rig_samples, twin_truth
@@ -123,6 +142,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=2026, help="seed of the hidden mix")
     ap.add_argument("--real-time", type=float, default=120.0, help="seconds of data for the timing (0: skip)")
     ap.add_argument("--noise-seeds", type=int, default=0, help="stick-slip 10-Hz case with this many noise draws")
+    ap.add_argument("--trajectories", type=int, default=0,
+                    help="stick-slip 10-Hz case on this many trajectories of the truth (Case.trajectory)")
     ap.add_argument("--skip-accuracy", action="store_true")
     ap.add_argument("--figure", default=None, help="write the stick-slip 10-Hz case's figure here (RESULTS.md)")
     ap.add_argument("--only-figure", action="store_true", help="run only the stick-slip 10-Hz case")
@@ -133,6 +154,8 @@ def main() -> None:
         accuracy(args.drilling, args.figure, args.only_figure)
     if args.noise_seeds > 0:
         noise_seeds(args.noise_seeds, args.drilling)
+    if args.trajectories > 0:
+        trajectories(args.trajectories, args.drilling)
     if args.mix > 0:
         verdicts(args.mix, args.drilling, args.seed)
 

@@ -148,7 +148,7 @@
       resample_fraction: 0.25  # fraction of the members replaced at each resampling; a finite value in [0, 0.5]
       smoother_lag_s: 2.0  # the bit speed is estimated this long in the past, with the torque measured since (the surface sees the bit one wave travel, 1.6 s on 5000 m, later; 0 = a filter estimate of now); a finite value in [0, 10] s
       bit_speed_method: waves  # waves = the surface's speed and torque carried down the string's characteristics to the bit (needs follow.smoother_lag_s >= the wave travel time; the ensemble where data are missing) | ensemble = the members' mean (docs/FOLLOW.md 1); one of 'waves', 'ensemble'
-      bit_speed_median_s: 0.5  # window of the running median over the waves' bit speed (removes the sensors' white noise, keeps the slip's fronts; within what follow.smoother_lag_s leaves after the wave travel; 0 = none; docs/FOLLOW.md 1); a finite value in [0, 10] s
+      bit_speed_window_s: 1.0  # window of the edge-preserving mean over each of the surface's waves in the bit speed (removes the sensors' white noise, keeps the slip's fronts; the up wave's within what follow.smoother_lag_s leaves after the wave travel; 0 = none; docs/FOLLOW.md 1); a finite value in [0, 10] s
       trip_max_rotary_speed_rad_s: 0.1  # below this rotary speed, with the bit depth moving, the string trips and the hook load observes the friction (docs/FOLLOW.md 1); a finite value in [0, 10] rad/s
       trip_min_speed_m_s: 0.05  # the bit depth's rate that makes a trip (picking up: shallower; slacking off: deeper); a finite value in [0.001, 10] m/s
       trip_rate_window_s: 1.0  # the bit depth's rate is taken over this long; a finite value in [0.05, 60] s

@@ -60,10 +60,10 @@ class FollowSettings:
                                     "string's characteristics to the bit (needs follow.smoother_lag_s >= the wave "
                                     "travel time; the ensemble where data are missing) | ensemble = the members' "
                                     "mean (docs/FOLLOW.md 1)", choices=("waves", "ensemble"), live=False)
-    bit_speed_median_s: float = setting(0.5, "s", 0.0, 10.0, "window of the running median over the waves' bit "
-                                        "speed (removes the sensors' white noise, keeps the slip's fronts; within "
-                                        "what follow.smoother_lag_s leaves after the wave travel; 0 = none; "
-                                        "docs/FOLLOW.md 1)", live=False)
+    bit_speed_window_s: float = setting(1.0, "s", 0.0, 10.0, "window of the edge-preserving mean over each of the "
+                                        "surface's waves in the bit speed (removes the sensors' white noise, keeps "
+                                        "the slip's fronts; the up wave's within what follow.smoother_lag_s leaves "
+                                        "after the wave travel; 0 = none; docs/FOLLOW.md 1)", live=False)
     trip_max_rotary_speed_rad_s: float = setting(0.1, "rad/s", 0.0, 10.0, "below this rotary speed, with the bit "
                                                  "depth moving, the string trips and the hook load observes the "
                                                  "friction (docs/FOLLOW.md 1)")

@@ -8,7 +8,7 @@ parameters, and a nominal mud.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -19,6 +19,8 @@ from .follower import Estimate, RigFollower
 from .settings import FollowSettings
 from .synthetic import RPM, Truth, rig_samples, twin_truth
 
+#: Case.trajectory moves the hidden friction factor by this much per trajectory (a rounding-level change).
+TRAJECTORY_STEP = 1e-10
 HIDDEN_MUD = {"well.mud_density_kg_m3": 1380.0, "well.mud_viscosity_pa_s": 0.26}  # the model keeps 1296 / 0.2
 
 
@@ -42,6 +44,12 @@ class Case:
 
     def model_config(self, base: Config | None = None) -> Config:
         return _on(base, self.operating())
+
+    def trajectory(self, k: int) -> Case:
+        """The case with its hidden friction moved by k x TRAJECTORY_STEP: a stick-slip cycle is chaotic, and a
+        change at the rounding level (as any change of the kernel's arithmetic) draws another trajectory of the
+        same limit cycle (FOLLOW.md 1: the follower's figures are measured over several)."""
+        return replace(self, friction=self.friction + TRAJECTORY_STEP * k)
 
 
 def _on(base: Config | None, dotted: dict) -> Config:
@@ -111,4 +119,4 @@ def hidden_mix(n: int, seed: int) -> list[Case]:
             for _ in range(n)]
 
 
-__all__ = ["Case", "HIDDEN_MUD", "Score", "follow_case", "hidden_mix", "score"]
+__all__ = ["Case", "HIDDEN_MUD", "TRAJECTORY_STEP", "Score", "follow_case", "hidden_mix", "score"]

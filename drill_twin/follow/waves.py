@@ -38,6 +38,9 @@ HISTORY_S = 30.0
 MIN_HISTORY_S = 10.0
 PERIOD_RANGE_S = (1.0, 12.0)
 MIN_CORRELATION = 0.5
+#: The edge-preserving mean of each wave keeps the values within this many of the centre sample's noise standard
+#: deviations from the centre value (FOLLOW.md 1: 3 measured best of 2.5-5 on the stick-slip case's trajectories).
+SIGMA_GATE = 3.0
 
 
 def _recent_period(t: np.ndarray) -> float:
@@ -53,7 +56,7 @@ class WaveObserver:
         self.z = pipe_impedance(cfg)
         self.tau_s = p.length_m / math.sqrt(p.shear_modulus_pa / p.density_kg_m3)
         self.settings = settings
-        self._keep_s = 2.0 * self.tau_s + settings.smoother_lag_s + 5.0  # [s] of samples held
+        self._keep_s = 2.0 * self.tau_s + settings.smoother_lag_s + 0.5 * settings.bit_speed_window_s + 5.0  # [s] held
         self._samples = {"rotary_speed": deque(), "surface_torque": deque()}
         self._history: deque[tuple[float, float]] = deque()  # (t, the waves' estimate), the last HISTORY_S
 
@@ -89,55 +92,64 @@ class WaveObserver:
             return None
         return _recent_period(np.fromiter((s[0] for s in buf), float, len(buf)))
 
-    def raw_bit_speed(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """(w_bit [rad/s], the standard deviation the sensor noises give it [rad/s]) at each of ``times``, NaN
-        where the samples at t - tau or t + tau are not there; None before any data."""
-        lo, hi = times - self.tau_s, times + self.tau_s
-        w1, w2 = self._at("rotary_speed", lo), self._at("rotary_speed", hi)
-        t1, t2 = self._at("surface_torque", lo), self._at("surface_torque", hi)
-        if w1 is None or w2 is None or t1 is None or t2 is None:
-            return None
+    def waves(self, t_down: np.ndarray, t_up: np.ndarray):
+        """((f_0, its noise std) at the surface at ``t_down``, (g_0, its noise std) at ``t_up``) [rad/s]: the down
+        wave (w_td + T_s/Z)/2 and the up wave (w_td - T_s/Z)/2 of the interpolated samples, NaN in a gap; each
+        None before any data. The noise std: half the speed sensor's and the torque sensor's (over Z) in
+        quadrature."""
         z, s = self.z, self.settings
-        w = 0.5 * (w1 + t1 / z) + 0.5 * (w2 - t2 / z)
         sw = s.speed_noise_rpm * math.pi / 30.0
-        st1 = np.maximum(s.torque_noise_fraction * np.abs(t1), s.torque_noise_floor_n_m) / z
-        st2 = np.maximum(s.torque_noise_fraction * np.abs(t2), s.torque_noise_floor_n_m) / z
-        return w, 0.5 * np.sqrt(2.0 * sw * sw + st1 * st1 + st2 * st2)
+        out = []
+        for times, sign in ((t_down, 1.0), (t_up, -1.0)):
+            w, torque = self._at("rotary_speed", times), self._at("surface_torque", times)
+            if w is None or torque is None:
+                out.append(None)
+                continue
+            st = np.maximum(s.torque_noise_fraction * np.abs(torque), s.torque_noise_floor_n_m) / z
+            out.append((0.5 * (w + sign * torque / z), 0.5 * np.sqrt(sw * sw + st * st)))
+        return out[0], out[1]
 
-    def median_half_width(self, period: float | None = None) -> int:
-        """Samples on each side of the running median: follow.bit_speed_median_s / 2 in sample periods of the
-        surface torque (``period`` [s], default sample_period_s()), within what follow.smoother_lag_s leaves after
-        the wave travel (the median needs the data that far beyond t + tau)."""
+    def half_widths(self, period: float | None = None) -> tuple[int, int]:
+        """Samples on each side of the centre in the down wave's window (around t - tau) and in the up wave's
+        (around t + tau): follow.bit_speed_window_s / 2 in sample periods of the surface torque (``period`` [s],
+        default sample_period_s()); the up wave's also within what follow.smoother_lag_s leaves after the wave
+        travel (its window needs the data that far beyond t + tau)."""
         period = self.sample_period_s() if period is None else period
         if not period or period <= 0.0:
-            return 0
-        half = min(0.5 * self.settings.bit_speed_median_s, max(0.0, self.settings.smoother_lag_s - self.tau_s))
-        return int(math.floor(half / period + 1e-9))
+            return 0, 0
+        half = 0.5 * self.settings.bit_speed_window_s
+        reach = min(half, max(0.0, self.settings.smoother_lag_s - self.tau_s))
+        return int(math.floor(half / period + 1e-9)), int(math.floor(reach / period + 1e-9))
 
     def bit_speed(self, t_s: float) -> tuple[float, float] | None:
         """(w_bit at ``t_s`` [rad/s], its standard deviation from the sensor noises [rad/s]), or None when the
         samples at t_s - tau and t_s + tau are not there (not yet, or a dropout).
 
-        The running median of the formula's values at t_s + k dt, |k| <= median_half_width() (dt the torque's
-        sample period; those in a gap left out) removes the sensors' white noise and keeps the slip's fronts, where
-        a running mean smears them (FOLLOW.md 1). Its standard deviation: the samples' times sqrt(pi / 2n), the
-        median's large-sample efficiency against n independent samples."""
+        Each wave through the edge-preserving mean (Lee's sigma filter): the mean of the wave's values in its
+        window (half_widths(), at the torque's sample period; those in a gap left out) that lie within SIGMA_GATE
+        of the centre sample's noise std from the centre value. On a plateau that is the window's mean (the noise
+        over the count); a front, or the ringing at a breakaway, leaves the values across it out, so a front stays
+        where it is (FOLLOW.md 1). The down wave's window is centred (its data reach t + tau); the up wave's is held
+        within the smoother's lag. Its standard deviation: each wave's centre std over the root of its count, in
+        quadrature."""
         period = self.sample_period_s()
-        m = self.median_half_width(period)
-        times = t_s + (period if m else 0.0) * np.arange(-m, m + 1)
-        raw = self.raw_bit_speed(times)
-        if raw is None or not np.isfinite(raw[0][m]):
+        kd, ku = self.half_widths(period)
+        step = period if period else 0.0
+        down, up = self.waves(t_s - self.tau_s + step * np.arange(-kd, kd + 1),
+                              t_s + self.tau_s + step * np.arange(-ku, ku + 1))
+        if down is None or up is None or not (np.isfinite(down[0][kd]) and np.isfinite(up[0][ku])):
             return None
-        w_all, sd_all = raw
-        ok = np.isfinite(w_all)
-        n = int(ok.sum())
-        w = float(np.median(w_all[ok]))
-        sd = float(sd_all[m]) * min(1.0, math.sqrt(math.pi / (2.0 * n)))
+        w, var = 0.0, 0.0
+        for (x, sd), c in ((down, kd), (up, ku)):
+            keep = np.isfinite(x) & (np.abs(x - x[c]) <= SIGMA_GATE * sd[c])
+            n = int(keep.sum())
+            w += float(x[keep].mean())
+            var += float(sd[c]) ** 2 / n
         h = self._history
         h.append((t_s, w))
         while h and h[0][0] < t_s - HISTORY_S:
             h.popleft()
-        return w, sd
+        return w, math.sqrt(var)
 
     def predict(self, t_s: float) -> tuple[float, float] | None:
         """Through a dropout: (w_bit at ``t_s``, its standard deviation) from the estimates before it, or None
@@ -171,4 +183,4 @@ class WaveObserver:
         return float(np.interp(back, grid, y)), float(np.sqrt(np.mean(err * err)) * math.sqrt(k))
 
 
-__all__ = ["BRACKET_PERIODS", "HISTORY_S", "MIN_CORRELATION", "MIN_HISTORY_S", "PERIOD_RANGE_S", "WaveObserver"]
+__all__ = ["BRACKET_PERIODS", "HISTORY_S", "MIN_CORRELATION", "MIN_HISTORY_S", "PERIOD_RANGE_S", "SIGMA_GATE", "WaveObserver"]
