@@ -217,10 +217,10 @@ def rhs(s, u, p, ds, o):
         R.rhs(s, u, p, ds, o)
         return
     if p[R.P_WAVE] != 0.0:
-        if p[R.P_AX] != 0.0:  # the friction capacities at this state (advance holds those of the step's start)
-            cap = np.empty(AXIAL_SCRATCH * n)
-            wave_axial_capacity(s, p, cap)
-            rhs_wave_axial(s, u, p, ds, o, cap)
+        if p[R.P_AX] != 0.0:  # (the elements' axial rows are the wave step's: their rates are not set here)
+            cap = np.empty(AXIAL_SCRATCH)
+            wave_axial_scratch(s, p, cap)
+            rhs_wave_axial(s, u, p, ds, o, s, cap)
         else:
             rhs_wave(s, u, p, ds, o)
         return
@@ -563,13 +563,12 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, lin
         if vv == 0.0:  # exactly that root (node_solve's fast path)
             return sg * x_lin, sg * tf
         y = x_lin * rtj
-        if vv <= 1e-4 * y * y:  # the axial speed turns a little of the friction away from the rotation: with
-            # eps = vv/y^2 the root is x_lin + tf (1 - dir(x_lin))/(z2 + c) to O(eps^2 tf/(z2 + c)), < 1e-8 of tf
-            # /(z2 + c) here (one fixed-point step of the balance; dir = y/|V| and its change over the step are
-            # O(eps))
-            x = x_lin + tf * (1.0 - y / math.sqrt(y * y + vv)) * inv
-            y = x * rtj
-            return sg * x, sg * tf * y / math.sqrt(y * y + vv)
+        eps = vv / (y * y)
+        if eps <= 1e-4:  # the axial speed turns a little of the friction away from the rotation: with eps = vv/y^2
+            # the root is x_lin + tf (1 - dir(x_lin))/(z2 + c) to O(eps^2 tf/(z2 + c)) (one fixed-point step of the
+            # balance; dir = y/|V| = 1 - eps/2 + 3 eps^2/8, and its change over the step is O(eps) of
+            # tf/((z2 + c) x_lin) ~ 1e-2 smaller): the expansions leave < 4e-9 of tf, one division
+            return sg * (x_lin + 0.5 * eps * tf * inv), sg * tf * (1.0 - 0.5 * eps)
         x = x_lin  # Newton from there
     else:
         x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
@@ -616,105 +615,110 @@ def axial_start(p):
     return sa
 
 
-#: Entries per element of the axial string's step scratch (wave_axial_capacity, integrate.advance): its dynamic
-#: friction mu N [N], its resultant sliding speed at the step's start [m/s] and the weakening's exponential there.
-AXIAL_SCRATCH = 3
+#: The axial string's step scratch (wave_axial_scratch, integrate.advance), the bit at the step's start, held
+#: over the step: its cutting force W_c [N] of the depth of cut, 1 if it is on bottom (else 0), the WOB W_c + W_f
+#: [N] and the depth of cut per revolution [m].
+AXIAL_SCRATCH = 4
+
+
+@njit
+def axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone):
+    """node_axial_kick's root |v| [m/s] where its closed forms do not reach: Newton's method inside the bracket
+    (0, |q|/ka) on h(v) = |q| - ka v - mu N sl(|V|) v/|V|, |V| = sqrt(y^2 + v^2), with ``aq`` = |q|. Not inlined:
+    the wave step's loop stays small where the closed forms serve (MODEL.md 9.9)."""
+    lo, hi = 0.0, aq / ka
+    v = aq / (ka + cap_f / y) if y > 0.0 else max(0.0, (aq - cap_f) / ka)
+    if not (lo < v < hi):
+        v = 0.5 * (lo + hi)
+    tol = SOLVE_TOL * (aq + rho_s * cap_f)
+    for _ in range(60):
+        sp = math.sqrt(y * y + v * v)
+        if sp >= gone:
+            sl, dsl = 1.0, 0.0
+        else:
+            e = math.exp(-sp / vwp)
+            sl, dsl = 1.0 + (rho_s - 1.0) * e, -(rho_s - 1.0) * e / vwp
+        h = aq - ka * v - cap_f * sl * v / sp
+        if abs(h) <= tol:
+            break
+        dh = -ka - cap_f * (dsl * v * v / (sp * sp) + sl * y * y / (sp * sp * sp))
+        vn, lo, hi = bracketed_newton(v, h, dh, lo, hi)
+        if vn == v:
+            break
+        v = vn
+    return v
 
 
 @njit(inline="always")
-def node_axial_resist(w, va, fr_t, f_ext, m, cap_f, cax, rtj, band, tau, rho_s, vwp, gone, sp0, e0):
-    """The resisting axial force [N] (the mud's drag + the wall friction) on the element of a node turning at ``w``
-    [rad/s] with friction torque ``fr_t`` [N m] (both of the node's last solve), sliding axially at ``va`` [m/s]
-    under the axial force ``f_ext`` [N] (springs + weight), mass ``m``, dynamic friction force ``cap_f`` = mu N [N],
-    mud drag ``cax`` [N s/m]: the friction against the resultant velocity (w r_tj, va), inside the stick band the
-    force that holds it, the vector (fr_t / r_tj, axial) capped at rho_s mu N as in axial.resist2. ``gone`` [m/s]:
-    the sliding speed from which the weakening is dropped, friction.linear_root_from(rho_s) v_w: there
-    (rho_s - 1) e^(-|V|/v_w) <= 1e-12 rho_s, the relative residual the node solves accept (MODEL.md 9.9). ``sp0``,
-    ``e0``: the resultant sliding speed at the step's start and e^(-sp0 / v_w) (wave_axial_capacity; e0 = 0 where
-    it was not taken): the stage's exponential is carried from it (friction.exp_step)."""
-    vt = w * rtj
-    speed = math.sqrt(vt * vt + va * va)
-    fla = cax * va
-    if speed < band:
-        fa_req = f_ext - fla + m * va / tau
-        cap = rho_s * cap_f
+def node_axial_kick(q, mdt, cax, w, fr_t, cap_f, rtj, rho_s, vwp, gone):
+    """The axial speed [m/s] at the step's end of the element of a node (MODEL.md 9.9): the implicit kick
+    (m/dt + c_a) v = q - F_a(v) of the symplectic Euler step, with ``q`` = m v0/dt + the axial force of its springs
+    and weight at the step's start [N] (what holds it at rest over the step), ``mdt`` = m/dt [N s/m], ``cax`` the
+    mud's drag c_a [N s/m] and F_a the axial share of the wall friction against the resultant sliding velocity
+    (w r_tj, v): mu N sl(|V|) v/|V| with ``cap_f`` = mu N [N], the node's speed ``w`` [rad/s] and friction torque
+    ``fr_t`` [N m] of the last wave step (held over the step). A node held in rotation (w = 0) holds its element too
+    while the force vector (fr_t/r_tj, q) stays within the static capacity rho_s mu N: the speed is then exactly 0
+    (true stick, as the massless nodes' torsional hold). ``gone`` = friction.linear_root_from(rho_s) v_w, from which
+    the weakening is within the solves' test."""
+    y = abs(w * rtj)
+    ka = mdt + cax
+    if y == 0.0:
         ft = fr_t / rtj
-        mag = math.sqrt(ft * ft + fa_req * fa_req)
-        if mag <= cap:
-            return fa_req + fla
-        return fa_req * (cap / mag) + fla
-    if speed >= gone:  # the dynamic friction, without the exponential and the division |v|/v_w
-        return fla + cap_f * va / speed
-    # friction.sliding(speed, rho_s, 1, v_w), its exponential carried from the step's start: within a step the
-    # stage's sliding speed moves by little while the node's rotation is held (MODEL.md 9.9)
-    e = exp_step(e0, (speed - sp0) / vwp) if e0 != 0.0 else math.exp(-speed / vwp)
-    return fla + cap_f * (1.0 + (rho_s - 1.0) * e) * va / speed
+        cap = rho_s * cap_f
+        if ft * ft + q * q <= cap * cap:
+            return 0.0
+    if cap_f == 0.0:  # no wall force (the vertical hole): the mud's drag only
+        return q / ka
+    aq = abs(q)
+    if aq == 0.0:
+        return 0.0
+    sg = 1.0 if q > 0.0 else -1.0
+    if y > 0.0 and y >= gone:  # the dynamic friction: F_a = mu N v/|V|, viscous-like while |v| << |y|: the root
+        ik = 1.0 / (ka * y + cap_f)  # for |v| << |y| is |q| y/(ka y + mu N); with eps = v^2/y^2 <= 1e-4 the
+        eps = aq * ik  # balance's first-order correction (1/|V| = (1 - eps/2)/|y|) leaves a residual O(eps^2) of
+        eps *= eps  # the friction (< 4e-9 of it), as node_solve_axial's fixed-point step; one division
+        if eps <= 1e-4:
+            return sg * aq * y * ik * (1.0 + 0.5 * cap_f * eps * ik)
+    return sg * axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone)
 
 
 @kernel
-def wave_axial_capacity(s, p, cap):
-    """The axial string's step scratch at state ``s`` into ``cap`` (AXIAL_SCRATCH x N): each element's dynamic wall
-    friction mu_i N_i [N] (axial.element_capacity, from the mean tension of its springs), then its resultant sliding
-    speed |(w_i r_tj, v_i)| [m/s] and, where it slides below the weakening's cut (node_axial_resist's ``gone``),
-    e^(-speed / v_w) (else 0). The characteristics scheme holds them over a step, from the step's start
-    (integrate.advance; MODEL.md 9.9): the RK4 stages of the axial rows and the wave step's node solves read the
-    capacity, the stages carry their exponential from the speed's."""
+def wave_axial_scratch(s, p, cap):
+    """The axial string's step scratch at state ``s`` into ``cap`` (AXIAL_SCRATCH): the bit's cutting force W_c
+    [N], whether it is on bottom, the WOB [N] and the depth of cut per revolution [m] (axial.bit_axial, with the
+    spring above the BHA there), at the step's start (integrate.advance calls it before the RK4 step, which moves
+    the bit's angle). The step holds them (MODEL.md 9.9): the RK4 stages' torque on bit and the BHA's axial kick of
+    the wave step take the same bit force."""
     n = int(p[R.P_NEL])
     pa = int(p[R.P_AX])
     sa = axial_start(p)
-    am = pa + AX.N_AX_SCALAR_PARAM
-    w0 = R.N_STATE + n
-    rtj, vwp, band = p[R.P_RTJ], p[R.P_VWP], p[R.P_DV]
-    gone = linear_root_from(p[R.P_TZR]) * vwp
-    ta_above = AX.hook_load(s, p, sa, pa, n)
-    for i in range(n):
-        ta_below, _ = AX.element_springs(s, p, sa, am, n, i, ta_above)
-        cap[i] = AX.element_capacity(p, am, n, i, ta_above, ta_below)
-        ta_above = ta_below
-        vt, va = s[w0 + i] * rtj, s[sa + n + i]
-        sp = math.sqrt(vt * vt + va * va)
-        cap[n + i] = sp
-        cap[2 * n + i] = math.exp(-sp / vwp) if band <= sp < gone else 0.0
+    ss = sa + 2 * n + AX.N_AX_SCALAR_STATE
+    t_bha = p[pa + AX.N_AX_SCALAR_PARAM + 2 * n] * (s[sa + 2 * n + AX.AS_ZB] - s[sa + n - 1])
+    wc, wf, doc, on = AX.bit_axial(s, p, sa, ss, pa, n, t_bha, s[R.S_PHI], p[R.P_DV], p[R.P_TAU], True)
+    cap[0] = wc
+    cap[1] = on
+    cap[2] = wc + wf
+    cap[3] = doc
 
 
 @kernel
-def rhs_wave_axial(s, u, p, ds, o, cap):
+def rhs_wave_axial(s, u, p, ds, o, sh, cap):
     """The rows the RK4 step takes under the characteristics scheme with the axial string (MODEL.md 9.9): the top
-    drive's and the BHA's (the BHA with the bit force of the depth of cut), the BHA's and the elements' axial rows
-    (each element's friction against the resultant velocity with its node's speed and friction torque held from
-    the last wave step, and its dynamic friction mu_i N_i, sliding speed and exponential ``cap`` (the step scratch,
-    AXIAL_SCRATCH x N) held from the step's start, wave_axial_capacity), the block; the held scalars (block
-    velocity, autodriller integral, the sweep) have zero rate, and the cut surface and the lengthening after them
-    are not integrated (integrate.advance holds them). The torsional nodes are solved by wave_step."""
+    drive's and the BHA's rotation and lateral motion at the stage state ``s``, the BHA with the bit's force of the
+    step's start (``cap``, wave_axial_scratch). Everything else is held over the step and read from ``sh`` (the
+    state at the step's start, which the stages leave alone: integrate.rk4_step): the boundary waves and the axial
+    string, which the wave step integrates (wave_step: the symplectic Euler kick of each element with its node's
+    solve, then the BHA's)."""
     n = int(p[R.P_NEL])
     z = p[int(p[R.P_WAVE])]
     sw = R.N_STATE + 2 * n
-    w0 = R.N_STATE + n
     pa = int(p[R.P_AX])
     sa = axial_start(p)
-    b = sa + 2 * n
-    ss = b + AX.N_AX_SCALAR_STATE
-    am = pa + AX.N_AX_SCALAR_PARAM
-    ac = am + 3 * n + 1
-    ai = am + AX.AM_INV_MASS * n + 1  # the inverse masses
-    band, tau, rho_s, vwp, rtj = p[R.P_DV], p[R.P_TAU], p[R.P_TZR], p[R.P_VWP], p[R.P_RTJ]
-    gone = linear_root_from(rho_s) * vwp  # the weakening within 1e-12 rho_s of the friction from there
-    wob, wc, doc = AX.bit_and_block_rows(s, p, sa, ss, pa, n, s[R.S_PHI], ds, band, tau, True)
-    R.bha_rhs(s, u, p, z * (2.0 * s[sw + WS_ADN] - s[R.S_W]), 0.0, ds, o, wob, wc)
-    hook = AX.hook_load(s, p, sa, pa, n)
-    ta_above = hook
-    for i in range(n):
-        ta_below, f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)
-        va = s[sa + n + i]
-        ra = node_axial_resist(s[w0 + i], va, s[sw + WS_FR + i], f_ext, p[am + i], cap[i], p[ac + i], rtj, band,
-                               tau, rho_s, vwp, gone, cap[n + i], cap[2 * n + i])
-        ds[sa + i] = va
-        ds[sa + n + i] = (f_ext - ra) * p[ai + i]
-        ta_above = ta_below
-    R.drive_rhs(s, u, p, z * (s[R.S_WTD] - 2.0 * s[sw + WS_AU0]), ds, o)
-    o[R.O_TZ] = s[sw + WS_TZ]
-    o[R.O_HOOK] = hook
-    o[R.O_DOC] = doc
+    R.bha_rhs(s, u, p, z * (2.0 * sh[sw + WS_ADN] - s[R.S_W]), 0.0, ds, o, cap[2], cap[0])
+    R.drive_rhs(s, u, p, z * (s[R.S_WTD] - 2.0 * sh[sw + WS_AU0]), ds, o)
+    o[R.O_TZ] = sh[sw + WS_TZ]
+    o[R.O_HOOK] = AX.hook_load(sh, p, sa, pa, n)
+    o[R.O_DOC] = cap[3]
 
 
 @kernel
@@ -781,11 +785,14 @@ def wave_cells_restore(s, p, ad, au, slot):
 
 @kernel
 def wave_step(s, p, dt, ad, au, slot, cap):
-    """After the RK4 step of the top drive and the BHA (and of the axial string's rows): send their waves, solve
-    every node (node_solve; with the axial string node_solve_axial, the friction's capacity (the first N of ``cap``)
-    [N] the one the RK4 stages held, of the step's start (wave_axial_capacity), its direction from the element's axial
-    speed at the step's end; without it ``cap`` is not read) and send its waves into the cells ``slot`` that
-    wave_arrivals read, integrate the node angles (trapezoid), keep the frictions and torques, count the step."""
+    """After the RK4 step of the top drive and the BHA (and of the axial string's BHA and block): send their waves,
+    solve every node (node_solve; with the axial string first the element's axial kick, node_axial_kick, with its
+    springs, weight and friction capacity mu N (from their mean tension) at the step's start and the node's speed of
+    the last step, then node_solve_axial with the element's new axial speed, and after the nodes the BHA's axial
+    kick with the bit's cutting force of the step's start, ``cap`` (wave_axial_scratch); without the axial string
+    ``cap`` is not read) and send its waves into the cells ``slot`` that
+    wave_arrivals read, integrate the node angles (trapezoid) and the elements' axial positions (symplectic Euler),
+    keep the frictions and torques, count the step."""
     n = int(p[R.P_NEL])
     pw = int(p[R.P_WAVE])
     z, cells = p[pw], int(p[pw + 1])
@@ -804,7 +811,11 @@ def wave_step(s, p, dt, ad, au, slot, cap):
     sa = axial_start(p)
     am = pa + AX.N_AX_SCALAR_PARAM
     ac = am + 3 * n + 1
-    hook = AX.hook_load(s, p, sa, pa, n) if pa != 0 else 0.0  # the hook's tension
+    ta_above = AX.hook_load(s, p, sa, pa, n) if pa != 0 else 0.0  # the hook's tension, then each spring's
+    b = sa + 2 * n  # the axial scalars: the BHA's, the block's
+    t_bha = p[am + 2 * n] * (s[b + AX.AS_ZB] - s[sa + n - 1]) if pa != 0 else 0.0  # the spring above the BHA
+    inv_dt = 1.0 / dt
+    gone = lin * vwp  # the sliding speed from which the weakening is within the solves' test (node_axial_kick)
     s[d0 + slot[0]] = s[R.S_WTD] - au[0]
     s[u0 + slot[n]] = s[R.S_W] - ad[n]
     s[sw + WS_FR + n] = z * (s[R.S_WTD] - 2.0 * au[0])
@@ -813,18 +824,21 @@ def wave_step(s, p, dt, ad, au, slot, cap):
         w_old = s[w0 + i]
         c = p[oc + i]
         edge = abs(c * band_w) if newtonian else edge_rheology  # element_fluid's, without its mode read per node
-        if pa != 0:  # the axial string: the node's friction against its resultant sliding velocity (MODEL.md 9.9)
-            cap_f = cap[i]
-            va = s[sa + n + i]
+        if pa != 0:  # the axial string (MODEL.md 9.9): the element's axial kick, then its node's solve, each with
+            # the friction against the resultant sliding velocity (the kick with the node's speed of the last step)
+            ta_below, f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)  # (the springs at the step's start)
+            cap_f = AX.element_capacity(p, am, n, i, ta_above, ta_below)  # mu N from the mean tension there
+            ta_above = ta_below
+            mdt = p[am + i] * inv_dt
+            q = mdt * s[sa + n + i] + f_ext  # m v0/dt + springs + weight: the force that holds it over the step
+            va = node_axial_kick(q, mdt, p[ac + i], w_old, s[sw + WS_FR + i], cap_f, rtj, rho_s, vwp, gone)
+            s[sa + n + i] = va
+            s[sa + i] += dt * va  # (symplectic Euler: the position with the new speed)
             wf = ad[i] + au[i + 1]
             cap_t = -1.0  # sliding axially (or loaded beyond the whole static capacity): the node is not held
-            if abs(va) < band and abs(z2 * wf) <= rtj * rho_s * cap_f + edge:  # held axially: the torsion may
-                # take what the axial hold leaves of rho_s mu N; the springs' force only here (the tensions of
-                # the element's two springs, as the chain of them in rhs_wave_axial computes them)
-                ta_above = hook if i == 0 else AX.spring_below(s, p, sa, am, n, i - 1)
-                f_ext = AX.element_springs(s, p, sa, am, n, i, ta_above)[1]
-                fa_req = f_ext - p[ac + i] * va + p[am + i] * va / tau
-                cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - fa_req * fa_req, 0.0))
+            if va == 0.0 and abs(z2 * wf) <= rtj * rho_s * cap_f + edge:  # held axially: the torsion may take what
+                # the axial hold (the force q) leaves of rho_s mu N
+                cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - q * q, 0.0))
             w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, p[pi + i], rho_s, rtj, vwp, lin,
                                     edge, newtonian, p)
         else:
@@ -837,13 +851,27 @@ def wave_step(s, p, dt, ad, au, slot, cap):
         s[sw + WS_FR + i] = f
         s[sw + WS_FR + n + 1 + i] = z * (w - 2.0 * au[i + 1])
         total += f
+    if pa != 0:  # the BHA's axial kick: springs, weight and cutting force at the step's start, the mud's drag and
+        # the wear flats' contact implicit (W_f = sigma a l moving down, 0 moving up, what holds it in between)
+        mb, wf_max = p[pa + AX.AP_MB], p[pa + AX.AP_WF]
+        kb = mb * inv_dt + p[pa + AX.AP_CB]
+        q = mb * inv_dt * s[b + AX.AS_VB] - t_bha + p[pa + AX.AP_GB] - cap[0]
+        if cap[1] == 0.0 or q < 0.0:  # off bottom, or lifting: the wear flats carry nothing
+            vb = q / kb
+        elif q > wf_max:
+            vb = (q - wf_max) / kb
+        else:
+            vb = 0.0
+        s[b + AX.AS_VB] = vb
+        s[b + AX.AS_ZB] += dt * vb
+        s[b + AX.AS_ZBLK] += dt * s[b + AX.AS_VBLK]  # the block at the drawworks' speed held over the step
     s[sw + WS_K] = float(s[sw + WS_K] + 1.0)
     s[sw + WS_AU0] = au[0]
     s[sw + WS_ADN] = ad[n]
     s[sw + WS_TZ] = total
 
 
-__all__ = ["AXIAL_SCRATCH", "P_EL", "axial_start", "lengthened_waves", "node_axial_resist", "node_solve_axial", "rhs_wave_axial", "wave_axial_capacity", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
+__all__ = ["AXIAL_SCRATCH", "P_EL", "axial_start", "lengthened_waves", "node_axial_kick", "node_solve_axial", "rhs_wave_axial", "wave_axial_scratch", "StringElements", "element_fluid", "element_friction", "element_resist", "karnopp_resist", "offsets", "pack",
            "param_size", "rhs", "set_friction", "N_WAVE_HEAD", "WS_FR", "chain_params", "pack_waves",
            "next_wave_phases", "node_solve", "rhs_wave", "wave_arrivals", "wave_arrivals_at", "wave_phases", "wave_cells_restore", "wave_delays", "wave_node", "wave_state_size", "wave_step", "waves_from_chain",
            "spring_torques", "state_size", "string_elements"]

@@ -13,7 +13,7 @@ import numpy as np
 from . import axial as AX
 from ._jit import kernel, njit, prange
 from .distributed import (AXIAL_SCRATCH, N_WAVE_HEAD, WS_FR, axial_start, next_wave_phases, rhs, rhs_wave_axial,
-                          wave_arrivals_at, wave_axial_capacity, wave_cells_restore, wave_phases, wave_step)
+                          wave_arrivals_at, wave_axial_scratch, wave_cells_restore, wave_phases, wave_step)
 from .drive_control import C_TMEAS, drive_inputs
 from .rotor import (MODE_SPEED, N_INPUT, N_OUT, N_STATE, O_TSURF, O_WOB, P_AX, P_DELTA, P_MODE, P_NEL, S_PHI, S_VX, S_VY,
                     S_W, S_WTD, S_X, S_Y, U_BLOCKV, U_SPEED, U_WOB, P_WAVE, finish_outputs)
@@ -24,47 +24,43 @@ STATUS_NONFINITE = 1
 
 
 @njit(inline="always")
-def _stage(tmp, s, k, h, n, a0, a1):
-    """tmp = s + h k over the first ``n`` entries and [``a0``, ``a1``) (an RK4 stage's state)."""
+def _stage(tmp, s, k, h, n):
+    """tmp = s + h k over the first ``n`` entries (an RK4 stage's state)."""
     for i in range(n):
-        tmp[i] = s[i] + h * k[i]
-    for i in range(a0, a1):
         tmp[i] = s[i] + h * k[i]
 
 
 @njit(inline="always")
-def _rhs(s, u, p, ds, o, cap):
-    """distributed.rhs, except under the characteristics scheme with the axial string (``cap`` not empty): its rows
-    with the elements' friction capacities ``cap`` held over the step (distributed.wave_axial_capacity)."""
+def _rhs(st, u, p, ds, o, cap, sh):
+    """distributed.rhs at the stage state ``st``, except under the characteristics scheme with the axial string
+    (``cap`` not empty): the rows its RK4 step takes, with what the step holds read from ``sh``, the state at the
+    step's start (distributed.rhs_wave_axial)."""
     if cap.shape[0]:
-        rhs_wave_axial(s, u, p, ds, o, cap)
+        rhs_wave_axial(st, u, p, ds, o, sh, cap)
     else:
-        rhs(s, u, p, ds, o)
+        rhs(st, u, p, ds, o)
 
 
 @kernel
-def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, a0, a1, cap):
-    """Advance the first ``n`` entries of ``s`` and those in [``a0``, ``a1``) in place by one RK4 step of ``dt``
-    [s] (all of them, except under the characteristics scheme, whose nodes are solved by distributed.wave_step and
-    whose held entries ``tmp`` already carries; with the axial string, [a0, a1) is its block and ``cap``
-    (AXIAL_SCRATCH x N) the elements' friction capacities, sliding speeds and exponentials the stages hold, else
-    ``cap`` is empty).
+def rk4_step(s, u, p, dt, k1, k2, k3, k4, tmp, o, o2, n, cap):
+    """Advance the first ``n`` entries of ``s`` in place by one RK4 step of ``dt`` [s] (all of them, except under
+    the characteristics scheme, whose nodes (and axial string) are solved by distributed.wave_step and whose held
+    entries ``tmp`` already carries (with the axial string the stages read them from ``s``, whose entries from
+    ``n`` on the step leaves alone; ``cap`` is then its step scratch, else empty).
 
     ``o`` receives the outputs at the step's start, ``o2`` is scratch for those of the inner stages.
     """
     if int(p[P_MODE]) == MODE_SPEED:
         s[S_WTD] = u[U_SPEED]  # the kinematic drive turns at the commanded speed
-    _rhs(s, u, p, k1, o, cap)
-    _stage(tmp, s, k1, 0.5 * dt, n, a0, a1)
-    _rhs(tmp, u, p, k2, o2, cap)
-    _stage(tmp, s, k2, 0.5 * dt, n, a0, a1)
-    _rhs(tmp, u, p, k3, o2, cap)
-    _stage(tmp, s, k3, dt, n, a0, a1)
-    _rhs(tmp, u, p, k4, o2, cap)
+    _rhs(s, u, p, k1, o, cap, s)
+    _stage(tmp, s, k1, 0.5 * dt, n)
+    _rhs(tmp, u, p, k2, o2, cap, s)
+    _stage(tmp, s, k2, 0.5 * dt, n)
+    _rhs(tmp, u, p, k3, o2, cap, s)
+    _stage(tmp, s, k3, dt, n)
+    _rhs(tmp, u, p, k4, o2, cap, s)
     h6 = dt / 6.0
     for i in range(n):
-        s[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    for i in range(a0, a1):
         s[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
@@ -128,53 +124,54 @@ def advance(s, u, p, c, dt, n_steps, o, step0, vstate, vblocks, pv, monitor):
     # whose step rewrites only the cells it reads (wave_arrivals' ad, au: restored from them on a fault) and whose
     # cells are finite when the node speeds that made them are (MODEL.md 7.7); with the axial string its block too
     n_head = sw + WS_FR + 2 * n_el + 1 if waves else n_state
-    a0 = sa if waves and pa != 0 else 0  # the axial rows the RK4 step integrates (the cut surface and the
-    a1 = ss if waves and pa != 0 else 0  # lengthening after them are held: the stages read them from tmp)
-    n_held = sw + WS_FR + n_el if a1 else sw + N_WAVE_HEAD  # what the stages read and do not integrate
+    # the axial string on the lines: its block, which the wave step integrates (the elements', the BHA's and the
+    # block's axial rows, MODEL.md 9.9) and the RK4 stages read held from s; its elements and scalars [ax, ss)
+    # saved and checked (the cut surface after them changes in the sweep, after the check)
+    ax = sa if waves and pa != 0 else 0
     ad = np.empty(n_el + 1)
     au = np.empty(n_el + 1)
     slot = np.empty(n_el + 1, dtype=np.int64)
     phase = np.empty(n_el + 1, dtype=np.int64)  # the segments' ring positions, kept from step to step
     if waves:
         wave_phases(s, p, phase)
-    # the elements' friction capacities mu_i N_i of the axial string on the lines, held over a step from its start
-    # (MODEL.md 9.9: the normal force held as the node speeds and frictions are; a function of the step's start, so
-    # that a run split into several calls is the same run)
-    cap = np.empty(AXIAL_SCRATCH * n_el if a1 else 0)
+    # the axial string on the lines: the bit's cutting force and contact at the step's start, for the BHA's axial
+    # kick after the RK4 step has moved the bit's angle (MODEL.md 9.9; a function of the step's start, so that a run
+    # split into several calls is the same run)
+    cap = np.empty(AXIAL_SCRATCH if ax else 0)
     autodriller = pa != 0 and int(p[pa + AX.AP_MODE]) == AX.HOIST_AUTODRILLER
     for k in range(n_steps):
         for i in range(n_head):
             prev[i] = s[i]
-        if a1:
-            prev[a0:] = s[a0:]
+        if ax:
+            prev[ax:ss] = s[ax:ss]
         cprev[:] = c
         drive_inputs(s, u, p, c, dt, ue, True)
         if pa != 0:  # the drawworks' digital control, held over the step like the drive's
             AX.hoist_control(s, u[U_WOB], u[U_BLOCKV], p, sa, pa, n_el, dt)
         if waves:  # the boundary waves held over the step, where the RK4 stages read them (with the axial string
             wave_arrivals_at(s, p, ad, au, slot, phase)  # also the node speeds and frictions of the last wave step)
-            for i in range(sw if a1 == 0 else N_STATE, n_held):
-                tmp[i] = s[i]
-            if a1:
-                tmp[a1:] = s[a1:]
-                wave_axial_capacity(s, p, cap)
-        rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk, a0, a1, cap)
+            if ax:  # (the stages read the held entries from s)
+                wave_axial_scratch(s, p, cap)
+            else:
+                for i in range(sw, sw + N_WAVE_HEAD):
+                    tmp[i] = s[i]
+        rk4_step(s, ue, p, dt, k1, k2, k3, k4, tmp, o, o2, n_rk, cap)
         if waves:
             wave_step(s, p, dt, ad, au, slot, cap)
             next_wave_phases(p, phase)  # (on a fault the call returns: the next one starts from the state's count)
-        if pa != 0:  # the blades cut the rock where they passed
-            AX.sweep(s, p, sa, ss, pa, n_el, s[S_PHI])
         c[C_TMEAS] = o[O_TSURF]
-        if not (head_finite(s, n_head) and (a1 == 0 or head_finite(s[a0:], a1 - a0))):
+        if not (head_finite(s, n_head) and (ax == 0 or head_finite(s[ax:], ss - ax))):
             if waves:
                 wave_cells_restore(s, p, ad, au, slot)
             for i in range(n_head):
                 s[i] = prev[i]
-            if a1:
-                s[a0:] = prev[a0:]
+            if ax:
+                s[ax:ss] = prev[ax:ss]
             c[:] = cprev
             outputs_at(s, u, p, c, dt, o)
             return STATUS_NONFINITE, k
+        if pa != 0:  # the blades cut the rock where they passed (a finite step's)
+            AX.sweep(s, p, sa, ss, pa, n_el, s[S_PHI])
         if monitor:
             x, y = s[S_X], s[S_Y]
             wob, drilling = np.nan, np.nan  # the WOB imposed: no bit evidence

@@ -14,6 +14,7 @@ from drill_twin.core import distributed as D
 from drill_twin.core import rotor as R
 from drill_twin.core.coupling import survey_for
 from drill_twin.core.errors import ParameterError
+from drill_twin.core.integrate import advance
 from drill_twin.core.params import Config
 from drill_twin.core.settings import replace_dotted
 from drill_twin.core.simulator import Simulator
@@ -92,12 +93,42 @@ def _axial_jacobian(sim: Simulator) -> np.ndarray:
     return jac
 
 
+def _axial_step_frequencies(sim: Simulator) -> np.ndarray:
+    """The axial string's angular frequencies [rad/s] of the kernel's own step (integrate.advance, one step): the
+    eigenvalues mu of the step map over the elements' and the BHA's axial rows, by central differences, as
+    |arg mu| / dt (the characteristics scheme's elements take a symplectic Euler step, MODEL.md 9.9)."""
+    s0, u, p, c0 = sim.kernel_arrays()
+    vstate, vblocks, pv = sim._monitor.arrays
+    dt = sim.config.sim.dt_s
+    n = int(p[R.P_NEL])
+    sa = int(D.axial_start(p))
+    idx = list(range(sa, sa + 2 * n)) + [sa + 2 * n + AX.AS_ZB, sa + 2 * n + AX.AS_VB]
+    step = np.zeros((len(idx), len(idx)))
+    o = np.zeros(R.N_OUT)
+    for col, j in enumerate(idx):
+        out = []
+        for sign in (1.0, -1.0):
+            s, c = s0.copy(), c0.copy()
+            s[j] += sign * 1e-7
+            status, _ = advance(s, u, p, c, dt, 1, o, 0, vstate.copy(), vblocks.copy(), pv, False)
+            assert status == 0
+            out.append(s[idx])
+        step[:, col] = (out[0] - out[1]) / 2e-7
+    mu = np.linalg.eigvals(step)
+    return np.sort(np.abs(np.angle(mu[mu.imag > 1e-12])) / dt)
+
+
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_first_three_axial_frequencies_match_the_continuous_bar(scheme):
+    """The string's rates (the chain: the Jacobian of distributed.rhs) and, on the characteristics scheme, whose
+    elements the wave step integrates, the kernel's step itself."""
     cfg = config(**BAR, **{"string.scheme": scheme})
     sim = Simulator(cfg)
-    lam = np.linalg.eigvals(_axial_jacobian(sim))
-    discrete = np.sort(lam.imag[lam.imag > 1e-6])[:3]
+    if scheme == "chain":
+        lam = np.linalg.eigvals(_axial_jacobian(sim))
+        discrete = np.sort(lam.imag[lam.imag > 1e-6])[:3]
+    else:
+        discrete = _axial_step_frequencies(sim)[:3]
     ea, c, m_b = bar_constants(cfg)
     k_l, L = AXS.line_stiffness_n_m(cfg), cfg.pipe.length_m
 
@@ -378,40 +409,31 @@ def _axial_only_energy(s, p) -> float:
             - float(np.dot(grav, u)) - p[pa + AX.AP_GB] * zb)
 
 
-def _wave_axial_powers(s, u, p, sim, ds, o, z, cap) -> tuple[float, float]:
-    """(power in: the line's into the BHA, the drawworks', Eq. 6's generalised force; power dissipated: the BHA's
-    (test_friction._bha_terms) and its axial drag and bit force x v_b, every element's resisting axial force x v)
-    [W] at an RK4 stage state ``s`` of the characteristics scheme with the axial string (rhs_wave_axial's rows,
-    with the friction capacities ``cap`` held from the step's start, as integrate.advance holds them)."""
+def _wave_head_powers(s, u, p, sim, ds, o, z, sh, cap) -> tuple[float, float]:
+    """(power in: the line's into the BHA and Eq. 6's generalised force; power dissipated: the BHA's rotation and
+    lateral terms, test_friction._bha_terms) [W] at an RK4 stage state ``s`` of the characteristics scheme with the
+    axial string (rhs_wave_axial's rows: the top drive's and the BHA's rotation and lateral motion, what the step
+    holds read from ``sh`` and the bit's forces ``cap``; the axial rows are the wave step's)."""
     from test_friction import _bha_terms
 
     n = N_EL_E
-    D.rhs_wave_axial(s, u, p, ds, o, cap)
-    pa, mass, ka, grav, sa, b = _axial_layout(p)
+    D.rhs_wave_axial(s, u, p, ds, o, sh, cap)
     sw = R.N_STATE + 2 * n
-    tension = ka * np.diff(np.concatenate(([s[b + AX.AS_ZBLK]], s[sa:sa + n], [s[b + AX.AS_ZB]])))
-    resist_a = tension[1:] - tension[:-1] + grav - mass * ds[sa + n:sa + 2 * n]
-    v_el = s[sa + n:sa + 2 * n]
-    per_element = resist_a * v_el
-    w_el = s[R.N_STATE + n:R.N_STATE + 2 * n]
-    sliding = np.hypot(w_el * p[R.P_RTJ], v_el) >= p[R.P_DV]
-    assert (per_element[sliding] >= -1e-9 * max(1.0, float(np.abs(per_element).max()))).all(), \
-        "outside the stick band the wall and the mud only take energy out"
     generalised, bha = _bha_terms(s, u, sim, o)
-    vb = s[b + AX.AS_VB]
-    line = z * (2.0 * s[sw + D.WS_ADN] - s[R.S_W]) * s[R.S_W]
-    return (line + generalised - o[R.O_HOOK] * s[b + AX.AS_VBLK],
-            float(per_element.sum()) + bha + p[pa + AX.AP_CB] * vb * vb + o[R.O_WOB] * vb)
+    line = z * (2.0 * sh[sw + D.WS_ADN] - s[R.S_W]) * s[R.S_W]
+    return line + generalised, bha
 
 
 def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
     """MODEL.md 9.9: the characteristics scheme with the axial string, drilling with the autodriller (60 kN, 20 rpm,
     100-MPa rock, from the steady start, N = 20) over 10 s: the top drive's work into the top line and the
-    drawworks' = the nodes' friction and mud dissipation (the lines' own books, 7.7) + the axial rows', the BHA's
-    (RK4-integrated over the kernel's stages) + the change of the lines' Z dt sum(f^2 + g^2), the BHA's and the axial
-    string's energy, to 1e-4 of the work (a replica of integrate.advance's step, checked against the simulator).
-    The one-step lag of the coupling (each share of the friction takes its partner's speed of the step before or
-    after) costs nothing here: both shares dissipate by their own velocity."""
+    drawworks' = the nodes' friction and mud dissipation (the lines' own books, 7.7) + the BHA's rotation and lateral
+    terms (RK4-integrated over the kernel's stages) + the axial kicks' (each element's and the BHA's resisting force
+    (springs, weight and cutting force at the step's start less m dv/dt: the wall, the mud, the wear flats) x its new
+    speed, over the step) + the change of the lines' Z dt sum(f^2 + g^2), the BHA's and the axial string's energy,
+    to 1e-4 of the work (a replica of integrate.advance's step, checked against the simulator). The one-step lag of
+    the coupling (the kick takes its node's speed of the step before, the node its element's new axial speed) costs
+    nothing here: both shares of the friction dissipate by their own velocity."""
     from drill_twin.core import drive_control as DC
     from test_friction import _bha_energy
 
@@ -423,40 +445,49 @@ def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
     dt, n = cfg.sim.dt_s, N_EL_E
     pw = int(p[R.P_WAVE])
     z, cells = p[pw], int(p[pw + 1])
-    pa = int(p[R.P_AX])
+    pa, mass, ka, grav, sa, b = _axial_layout(p)
     sw = R.N_STATE + 2 * n
     d0 = sw + D.WS_FR + 2 * n + 1
-    sa = int(D.axial_start(p))
-    b, ss = sa + 2 * n, sa + 2 * n + AX.N_AX_SCALAR_STATE
+    ss = sa + 2 * n + AX.N_AX_SCALAR_STATE
     oc = D.offsets(n)[2]
-    rows = np.r_[0:R.N_STATE, sa:ss]  # what the RK4 step integrates (the cut surface is held)
+    m_b, g_b = p[pa + AX.AP_MB], p[pa + AX.AP_GB]
     ad, au, slot = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1, dtype=np.int64)
     ds, o, ue = np.zeros(s.shape[0]), np.zeros(R.N_OUT), np.zeros(R.N_INPUT)
-    cap = np.empty(D.AXIAL_SCRATCH * n)  # the elements' mu N (and sliding speed, exponential), held over each step
+    cap = np.empty(D.AXIAL_SCRATCH)  # the bit's forces at the step's start, held over it
+
+    def forces(st):  # the springs' and the weight's axial force on each element and on the BHA [N]
+        tension = ka * np.diff(np.concatenate(([st[b + AX.AS_ZBLK]], st[sa:sa + n], [st[b + AX.AS_ZB]])))
+        return tension[1:] - tension[:-1] + grav, -tension[-1] + g_b, tension[0]
 
     def energy(st):
         return z * dt * float(np.sum(st[d0:d0 + 2 * cells] ** 2)) + _bha_energy(st, sim) + _axial_only_energy(st, p)
 
-    e0, work, diss = energy(s), 0.0, 0.0
-    held = sliding_axially = block_moves = 0
+    def scheme_energy(st):  # what the symplectic Euler step conserves: E + dt/2 v . f(u) (quadratic potential)
+        f_el, f_b, _ = forces(st)
+        return energy(st) + 0.5 * dt * (float(np.dot(st[sa + n:sa + 2 * n], f_el)) + st[b + AX.AS_VB] * f_b)
+
+    e0, h0, work, diss, diss_scheme = energy(s), scheme_energy(s), 0.0, 0.0, 0.0
+    held = held_axially = sliding_axially = block_moves = 0
     wobs = []
     for step in range(10_000):
         DC.drive_inputs(s, u, p, c, dt, ue, True)
         AX.hoist_control(s, u[R.U_WOB], u[R.U_BLOCKV], p, sa, pa, n, dt)
         D.wave_arrivals(s, p, ad, au, slot)
-        D.wave_axial_capacity(s, p, cap)
+        D.wave_axial_scratch(s, p, cap)
         s[R.S_WTD] = ue[R.U_SPEED]  # the kinematic drive
+        f_el, f_bha, hook = forces(s)  # the springs' and the weight's at the step's start
+        v0, vb0, v_blk = s[sa + n:sa + 2 * n].copy(), s[b + AX.AS_VB], s[b + AX.AS_VBLK]
         k, pows = [], []
         for a in (0.0, 0.5, 0.5, 1.0):
             st = s.copy()
             if k:
-                st[rows] = s[rows] + a * dt * k[-1][rows]
-            pows.append(_wave_axial_powers(st, ue, p, sim, ds, o, z, cap))
+                st[:R.N_STATE] = s[:R.N_STATE] + a * dt * k[-1][:R.N_STATE]
+            pows.append(_wave_head_powers(st, ue, p, sim, ds, o, z, s, cap))
             k.append(ds.copy())
             if a == 0.0:
                 surface_torque = o[R.O_TSURF]
                 wobs.append(o[R.O_WOB])
-        s[rows] += dt / 6.0 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])[rows]
+        s[:R.N_STATE] += dt / 6.0 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])[:R.N_STATE]
         work += dt / 6.0 * (pows[0][0] + 2 * pows[1][0] + 2 * pows[2][0] + pows[3][0])
         diss += dt / 6.0 * (pows[0][1] + 2 * pows[1][1] + 2 * pows[2][1] + pows[3][1])
         D.wave_step(s, p, dt, ad, au, slot, cap)
@@ -464,23 +495,37 @@ def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
         work += z * dt * w_td * (w_td - 2.0 * au[0])  # into the top line
         diss += dt * float(np.dot(w_el, s[sw + D.WS_FR:sw + D.WS_FR + n] + p[oc:oc + n] * w_el))
         work -= z * dt * (ad[n] ** 2 - (s[R.S_W] - ad[n]) ** 2)  # (the bottom line's loss is the BHA's gain, above)
+        v1, vb1 = s[sa + n:sa + 2 * n], s[b + AX.AS_VB]
+        resist = f_el - mass * (v1 - v0) / dt  # the wall's and the mud's axial force on each element
+        sliding = v1 != 0.0
+        assert (resist[sliding] * v1[sliding] >= -1e-9 * max(1.0, float(np.abs(resist * v1).max()))).all(), \
+            "a sliding element's wall and mud only take energy out"
+        resist_b = f_bha - m_b * (vb1 - vb0) / dt  # the BHA's: the bit's cutting force and wear flats, the mud
+        diss_axial = dt * (float(np.dot(resist, v1)) + resist_b * vb1)  # by the new speeds: the physical one
+        diss_scheme += dt * (float(np.dot(resist, 0.5 * (v0 + v1))) + resist_b * 0.5 * (vb0 + vb1)) - diss_axial
+        diss += diss_axial
+        work -= dt * hook * v_blk  # the drawworks' (the hook's tension at the step's start)
         AX.sweep(s, p, sa, ss, pa, n, s[R.S_PHI])
         c[DC.C_TMEAS] = surface_torque
-        block_moves += int(s[b + AX.AS_VBLK] != 0.0)
-        v_el = s[sa + n:sa + 2 * n]
-        held += int((np.hypot(w_el * p[R.P_RTJ], v_el) < p[R.P_DV]).sum())
-        sliding_axially += int((np.abs(v_el) > 1e-3).sum())
+        block_moves += int(v_blk != 0.0)
+        held += int((w_el == 0.0).sum())
+        held_axially += int((v1 == 0.0).sum())
+        sliding_axially += int((np.abs(v1) > 1e-3).sum())
         if step % 2500 == 2499:  # the replica is the kernel: same states as the simulator
             sim.step(2500)
             np.testing.assert_allclose(s, sim.kernel_arrays()[0], rtol=1e-9, atol=1e-9)
-    balance = work - diss - (energy(s) - e0)
+    balance = work - diss - (energy(s) - e0)  # the continuous energy, dissipation by the new speeds
+    scheme = work - diss - diss_scheme - (scheme_energy(s) - h0)  # the step's own books (by the mean speeds)
     print(f"lines + axial: work in {work:.1f} J, dissipated {diss:.1f} J, balance {balance:.3g} J "
-          f"({balance / work:.2e}); WOB {min(wobs):.0f} to {max(wobs):.0f} N; {held} held and {sliding_axially} "
-          f"axially sliding element-steps")
+          f"({balance / work:.2e}), the scheme's books {scheme:.3g} J ({scheme / work:.2e}); WOB {min(wobs):.0f} to "
+          f"{max(wobs):.0f} N; {held} element-steps held in rotation, {held_axially} axially, {sliding_axially} "
+          f"sliding axially")
     assert block_moves > 5000 and max(wobs) - min(wobs) > 1e3, "the autodriller must move the block, the WOB vary"
-    assert sliding_axially > 1000 and held > 1000, "the run must hold elements and slide them axially"
+    assert sliding_axially > 1000 and held > 100 and held_axially > 100, \
+        "the run must hold elements (in rotation and axially) and slide them axially"
     assert work > 1e4
-    assert abs(balance) <= 1e-4 * work, (balance, work)
+    assert abs(balance) <= 1e-4 * work, (balance, work)  # issue 17 item 5's bound
+    assert abs(scheme) <= 1e-6 * work, (scheme, work)  # the kernel is the scheme MODEL.md 9.9 says it is
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
