@@ -650,33 +650,28 @@ def axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone):
 
 
 @njit(inline="always")
-def node_axial_kick(q, mdt, cax, w, fr_t, cap_f, rtj, rho_s, vwp, gone):
-    """The axial speed [m/s] at the step's end of the element of a node (MODEL.md 9.9): the implicit kick
-    (m/dt + c_a) v = q - F_a(v) of the symplectic Euler step, with ``q`` = m v0/dt + the axial force of its springs
-    and weight at the step's start [N] (what holds it at rest over the step), ``mdt`` = m/dt [N s/m], ``cax`` the
-    mud's drag c_a [N s/m] and F_a the axial share of the wall friction against the resultant sliding velocity
-    (w r_tj, v): mu N sl(|V|) v/|V| with ``cap_f`` = mu N [N], the node's speed ``w`` [rad/s] and friction torque
-    ``fr_t`` [N m] of the last wave step (held over the step). A node held in rotation (w = 0) holds its element too
-    while the force vector (fr_t/r_tj, q) stays within the static capacity rho_s mu N: the speed is then exactly 0
-    (true stick, as the massless nodes' torsional hold). ``gone`` = friction.linear_root_from(rho_s) v_w, from which
-    the weakening is within the solves' test."""
-    y = abs(w * rtj)
+def node_axial_kick(q, mdt, cax, w, cap_f, rtj, rho_s, vwp, gone):
+    """The axial speed [m/s] at the step's end of the element of a node that is not held (MODEL.md 9.9;
+    wave_step's joint stick test comes first): the implicit kick (m/dt + c_a) v = q - F_a(v) of the symplectic
+    Euler step, with ``q`` = m v0/dt + the axial force of its springs and weight at the step's start [N],
+    ``mdt`` = m/dt [N s/m], ``cax`` the mud's drag c_a [N s/m] and F_a the axial share of the wall friction
+    against the resultant sliding velocity (w r_tj, v): mu N sl(|V|) v/|V| with ``cap_f`` = mu N [N] and the node's
+    speed ``w`` [rad/s] of the last wave step (held over the step). With the node at rest there (w = 0) the element
+    slides axially alone, or stays (v = 0) while |q| <= rho_s mu N: the node then turns this step, its friction's
+    direction follows at the next. ``gone`` = friction.linear_root_from(rho_s) v_w, from which the weakening is
+    within the solves' test."""
     ka = mdt + cax
-    if y == 0.0:
-        ft = fr_t / rtj
-        cap = rho_s * cap_f
-        if ft * ft + q * q <= cap * cap:
-            return 0.0
     if cap_f == 0.0:  # no wall force (the vertical hole): the mud's drag only
         return q / ka
+    y = abs(w * rtj)
     aq = abs(q)
-    if aq == 0.0:
+    if y == 0.0 and aq <= rho_s * cap_f:
         return 0.0
     sg = 1.0 if q > 0.0 else -1.0
-    if y > 0.0 and y >= gone:  # the dynamic friction: F_a = mu N v/|V|, viscous-like while |v| << |y|: the root
-        ik = 1.0 / (ka * y + cap_f)  # for |v| << |y| is |q| y/(ka y + mu N); with eps = v^2/y^2 <= 1e-4 the
-        eps = aq * ik  # balance's first-order correction (1/|V| = (1 - eps/2)/|y|) leaves a residual O(eps^2) of
-        eps *= eps  # the friction (< 4e-9 of it), as node_solve_axial's fixed-point step; one division
+    if y >= gone:  # the dynamic friction: F_a = mu N v/|V|, viscous-like while |v| << |y|: the root for |v| << |y|
+        ik = 1.0 / (ka * y + cap_f)  # is |q| y/(ka y + mu N); with eps = v^2/y^2 <= 1e-4 the balance's
+        eps = aq * ik  # first-order correction (1/|V| = (1 - eps/2)/|y|) leaves a residual O(eps^2) of the friction
+        eps *= eps  # (< 4e-9 of it), as node_solve_axial's fixed-point step; one division
         if eps <= 1e-4:
             return sg * aq * y * ik * (1.0 + 0.5 * cap_f * eps * ik)
     return sg * axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone)
@@ -831,14 +826,19 @@ def wave_step(s, p, dt, ad, au, slot, cap):
             ta_above = ta_below
             mdt = p[am + i] * inv_dt
             q = mdt * s[sa + n + i] + f_ext  # m v0/dt + springs + weight: the force that holds it over the step
-            va = node_axial_kick(q, mdt, p[ac + i], w_old, s[sw + WS_FR + i], cap_f, rtj, rho_s, vwp, gone)
+            wf = ad[i] + au[i + 1]
+            # held in both directions (exactly at rest) while the force vector that holds it, (2 Z wf / r_tj, q),
+            # stays within the static capacity rho_s mu N (the mud's yield torque on top): the torsion may take what
+            # the axial hold leaves (the massless node's test of 7.7 with the element's axial load)
+            cap_t = -1.0
+            rem = (rho_s * cap_f) ** 2 - q * q
+            if rem >= 0.0:
+                cap_t = rtj * math.sqrt(rem)
+                if abs(z2 * wf) > cap_t + edge:
+                    cap_t = -1.0
+            va = 0.0 if cap_t >= 0.0 else node_axial_kick(q, mdt, p[ac + i], w_old, cap_f, rtj, rho_s, vwp, gone)
             s[sa + n + i] = va
             s[sa + i] += dt * va  # (symplectic Euler: the position with the new speed)
-            wf = ad[i] + au[i + 1]
-            cap_t = -1.0  # sliding axially (or loaded beyond the whole static capacity): the node is not held
-            if va == 0.0 and abs(z2 * wf) <= rtj * rho_s * cap_f + edge:  # held axially: the torsion may take what
-                # the axial hold (the force q) leaves of rho_s mu N
-                cap_t = rtj * math.sqrt(max((rho_s * cap_f) ** 2 - q * q, 0.0))
             w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, p[pi + i], rho_s, rtj, vwp, lin,
                                     edge, newtonian, p)
         else:

@@ -521,7 +521,7 @@ def test_energy_balance_of_the_axial_string_on_the_lines_while_drilling():
           f"{max(wobs):.0f} N; {held} element-steps held in rotation, {held_axially} axially, {sliding_axially} "
           f"sliding axially")
     assert block_moves > 5000 and max(wobs) - min(wobs) > 1e3, "the autodriller must move the block, the WOB vary"
-    assert sliding_axially > 1000 and held > 100 and held_axially > 100, \
+    assert sliding_axially > 1000 and held > 1000 and held_axially > 1000, \
         "the run must hold elements (in rotation and axially) and slide them axially"
     assert work > 1e4
     assert abs(balance) <= 1e-4 * work, (balance, work)  # issue 17 item 5's bound
