@@ -833,9 +833,9 @@ def wave_step(s, p, dt, ad, au, slot, cap):
             cap_t = -1.0
             rem = (rho_s * cap_f) ** 2 - q * q
             if rem >= 0.0:
-                cap_t = rtj * math.sqrt(rem)
-                if abs(z2 * wf) > cap_t + edge:
-                    cap_t = -1.0
+                over = abs(z2 * wf) - edge  # (compared in squares: the square root only for a node that holds)
+                if over <= 0.0 or over * over <= rtj * rtj * rem:
+                    cap_t = rtj * math.sqrt(rem)
             va = 0.0 if cap_t >= 0.0 else node_axial_kick(q, mdt, p[ac + i], w_old, cap_f, rtj, rho_s, vwp, gone)
             s[sa + n + i] = va
             s[sa + i] += dt * va  # (symplectic Euler: the position with the new speed)
