@@ -668,12 +668,23 @@ def node_axial_kick(q, mdt, cax, w, cap_f, rtj, rho_s, vwp, gone):
     if y == 0.0 and aq <= rho_s * cap_f:
         return 0.0
     sg = 1.0 if q > 0.0 else -1.0
-    if y >= gone:  # the dynamic friction: F_a = mu N v/|V|, viscous-like while |v| << |y|: the root for |v| << |y|
-        ik = 1.0 / (ka * y + cap_f)  # is |q| y/(ka y + mu N); with eps = v^2/y^2 <= 1e-4 the balance's
-        eps = aq * ik  # first-order correction (1/|V| = (1 - eps/2)/|y|) leaves a residual O(eps^2) of the friction
-        eps *= eps  # (< 4e-9 of it), as node_solve_axial's fixed-point step; one division
+    if y > 0.0:  # F_a = mu N sl(|V|) v/|V|, viscous-like while |v| << |y|: the root for |v| << |y| is
+        # |q| y/(ka y + mu N sl(y)); with eps = v^2/y^2 <= 1e-4 the balance's first-order correction
+        # (|V| = y (1 + eps/2): sl(|V|)/|V| = (sl(y) - (sl(y) - y sl'(y)) eps/2)/y) leaves a residual O(eps^2) of the
+        # friction (< 4e-9 of it; the second derivative's share is below 1e-2 eps^2), as node_solve_axial's
+        # fixed-point step; one division, and one exponential below the weakening's cut
+        if y >= gone:
+            sl, ysl = 1.0, 1.0
+        else:
+            e = math.exp(-y / vwp)
+            sl = 1.0 + (rho_s - 1.0) * e
+            ysl = sl + (rho_s - 1.0) * e * y / vwp  # sl(y) - y sl'(y)
+        fs = cap_f * sl
+        ik = 1.0 / (ka * y + fs)
+        eps = aq * ik
+        eps *= eps
         if eps <= 1e-4:
-            return sg * aq * y * ik * (1.0 + 0.5 * cap_f * eps * ik)
+            return sg * aq * y * ik * (1.0 + 0.5 * cap_f * ysl * eps * ik)
     return sg * axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone)
 
 

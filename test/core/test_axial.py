@@ -550,3 +550,37 @@ def test_bit_bouncing_is_the_bit_lifting_off_the_rock(scheme):
            for k, v in verdicts.items()})
     assert "bouncing" not in light["regime"] and light["off_bottom_fraction"] == 0.0 and light["wob_fluctuation"] < 0.3
     assert "bouncing" in heavy["regime"] and heavy["off_bottom_fraction"] > 0.3 and heavy["wob_fluctuation"] > 1.0
+
+
+def test_the_axial_kicks_closed_form_solves_its_balance():
+    """MODEL.md 9.9: node_axial_kick's first-order closed form (|v| <= 1e-2 |y|, above and below the weakening's
+    cut) leaves a residual of the kick's balance |q| - (m/dt + c_a) v - mu N sl(|V|) v/|V| within 1e-8 of the
+    friction, and agrees with the bracketed Newton's root (axial_kick_newton) to that; a node at rest holds its
+    element while |q| <= rho_s mu N and lets it slide beyond."""
+    import math
+
+    from drill_twin.core.friction import linear_root_from
+
+    rho_s, vwp, rtj = 7.0 / 6.0, 0.02, 0.08
+    gone = linear_root_from(rho_s) * vwp
+    rng = np.random.default_rng(3)
+    worst, checked = 0.0, 0
+    for _ in range(4000):
+        y = float(rng.uniform(0.002, 2.0))  # tool-joint speeds from near stick to 240 rpm [m/s]
+        mdt, cax, cap = float(rng.uniform(2e5, 2e6)), float(rng.uniform(0.0, 500.0)), float(rng.uniform(10.0, 5e3))
+        q = float(rng.uniform(-1.0, 1.0)) * (mdt + cap / y) * 0.01 * y  # |v| up to 1e-2 |y|
+        v = D.node_axial_kick(q, mdt, cax, y / rtj, cap, rtj, rho_s, vwp, gone)
+        sp = math.hypot(y, v)
+        sl = 1.0 + (rho_s - 1.0) * math.exp(-sp / vwp) if sp < gone else 1.0
+        residual = abs(q) - (mdt + cax) * abs(v) - cap * sl * abs(v) / sp
+        friction = cap * sl * abs(v) / sp
+        if (v / y) ** 2 <= 1e-4 and friction > 0.0:
+            checked += 1
+            worst = max(worst, abs(residual) / friction)
+            newton = D.axial_kick_newton(abs(q), mdt + cax, y, cap, rho_s, vwp, gone)
+            assert abs(abs(v) - newton) <= 1e-8 * newton
+    print(f"{checked} closed-form kicks, worst residual {worst:.2e} of the friction")
+    assert checked > 1000 and worst <= 1e-8
+    cap = 1000.0
+    assert D.node_axial_kick(0.99 * rho_s * cap, 1e6, 0.0, 0.0, cap, rtj, rho_s, vwp, gone) == 0.0
+    assert D.node_axial_kick(1.01 * rho_s * cap, 1e6, 0.0, 0.0, cap, rtj, rho_s, vwp, gone) > 0.0
