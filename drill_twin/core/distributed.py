@@ -692,7 +692,7 @@ def node_axial_kick(q, mdt, cax, w, cap_f, rtj, rho_s, vwp, gone):
 def wave_axial_scratch(s, p, cap):
     """The axial string's step scratch at state ``s`` into ``cap`` (AXIAL_SCRATCH): the bit's cutting force W_c
     [N], whether it is on bottom, the WOB [N] and the depth of cut per revolution [m] (axial.bit_axial, with the
-    spring above the BHA there), at the step's start (integrate.advance calls it before the RK4 step, which moves
+    spring above the BHA there and the wear flats of the BHA's last kick), at the step's start (integrate.advance calls it before the RK4 step, which moves
     the bit's angle). The step holds them (MODEL.md 9.9): the RK4 stages' torque on bit and the BHA's axial kick of
     the wave step take the same bit force."""
     n = int(p[R.P_NEL])
@@ -700,7 +700,9 @@ def wave_axial_scratch(s, p, cap):
     sa = axial_start(p)
     ss = sa + 2 * n + AX.N_AX_SCALAR_STATE
     t_bha = p[pa + AX.N_AX_SCALAR_PARAM + 2 * n] * (s[sa + 2 * n + AX.AS_ZB] - s[sa + n - 1])
-    wc, wf, doc, on = AX.bit_axial(s, p, sa, ss, pa, n, t_bha, s[R.S_PHI], p[R.P_DV], p[R.P_TAU], True)
+    # the wear flats as the BHA's kick left them: moving down sigma a l, lifting 0, held (v_b = 0 exactly) what holds
+    # it (bit_axial with a stick band of 0: the kick's exact hold instead of the band)
+    wc, wf, doc, on = AX.bit_axial(s, p, sa, ss, pa, n, t_bha, s[R.S_PHI], 0.0, p[R.P_TAU], True)
     cap[0] = wc
     cap[1] = on
     cap[2] = wc + wf
