@@ -811,7 +811,7 @@ def wave_step(s, p, dt, ad, au, slot, cap):
     oc, ot = P_EL + 2 * n + 1, P_EL + 3 * n + 1
     th0, w0 = R.N_STATE, R.N_STATE + n
     z2, rho_s, rtj = 2.0 * z, p[R.P_TZR], p[R.P_RTJ]
-    vwp, band, tau = p[R.P_VWP], p[R.P_DV], p[R.P_TAU]
+    vwp, band = p[R.P_VWP], p[R.P_DV]
     g, band_w, lin = rtj / vwp, band / rtj, linear_root_from(rho_s)
     newtonian = int(p[R.P_FLUID]) == NEWTONIAN
     edge_rheology = 0.0 if newtonian else abs(element_fluid(band_w, 0.0, p))  # (no c in a non-Newtonian torque)
