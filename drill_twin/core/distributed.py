@@ -32,7 +32,7 @@ from . import rotor as R
 from ._jit import kernel, njit
 from .contact import stribeck
 from .drive_control import pipe_impedance
-from .friction import KARNOPP, SOLVE_TOL, WEAKENING_GONE, exp_step, hold, linear_root_from, sliding
+from .friction import KARNOPP, SOLVE_TOL, WEAKENING_GONE, exp_step, hold, linear_root_from, newton_accepts, sliding
 from .params import Config
 from .rheology import NEWTONIAN, couette_per_length, fluid_torque, viscosity_of
 
@@ -512,7 +512,8 @@ def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonian, p):
     a = abs(wf)
     sg = 1.0 if wf > 0.0 else -1.0
     x_lin = (z2 * a - tf) * inv  # the root with the dynamic friction and a Newtonian mud
-    if newtonian and lin <= x_lin * g and x_lin < a:  # the weakening is within the test there: it is the root
+    if newtonian and (tf == 0.0 or lin <= x_lin * g) and x_lin < a:  # the weakening is within the test there (or
+        # there is no friction, the vertical hole's nodes): it is the root
         return sg * x_lin, sg * tf
     lo, hi = 0.0, a
     x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
@@ -524,10 +525,14 @@ def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonian, p):
         h = z2 * (a - x) - fl - tf * (1.0 + (rho_s - 1.0) * e)
         if abs(h) <= tol:  # the friction below is then the one at this x, with its exponential
             break
-        xn, lo, hi = bracketed_newton(x, h, -z2 - node_fluid_slope(x, fl, c, newtonian, p)
-                                      + tf * (rho_s - 1.0) * g * e, lo, hi)
+        dh = -z2 - node_fluid_slope(x, fl, c, newtonian, p) + tf * (rho_s - 1.0) * g * e
+        xn, lo, hi = bracketed_newton(x, h, dh, lo, hi)
         if xn == x:  # the bracket has closed to rounding
             break
+        st = -h / dh
+        if newtonian and xn == x + st and newton_accepts(st, tf * (rho_s - 1.0) * g * g * e, tol, x):
+            # (h" = -tf (rho_s - 1) g^2 e): the root, with the friction that balances there
+            return sg * xn, sg * (z2 * (a - xn) - c * xn)
         xng = xn * g
         if xng >= WEAKENING_GONE:
             e = 0.0
@@ -558,18 +563,20 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, lin
     lo, hi = 0.0, a
     x_lin = (z2 * a - tf) * inv  # the root with the dynamic friction, a Newtonian mud and no axial sliding (inv =
     # 1/(z2 + c), as in node_solve)
-    if newtonian and lin * vwp <= x_lin * rtj and x_lin < a:  # (node_solve's bound: the
-        # weakening at |V| >= x_lin r_tj is within the solve's test)
-        if vv == 0.0:  # exactly that root (node_solve's fast path)
+    if newtonian and (tf == 0.0 or lin * vwp <= x_lin * rtj) and x_lin < a:  # (node_solve's bound: the
+        # weakening at |V| >= x_lin r_tj is within the solve's test; or no friction)
+        if vv == 0.0 or tf == 0.0:  # exactly that root (node_solve's fast path)
             return sg * x_lin, sg * tf
         y = x_lin * rtj
         eps = vv / (y * y)
+        x = x_lin + 0.5 * eps * tf * inv
         if eps <= 1e-4:  # the axial speed turns a little of the friction away from the rotation: with eps = vv/y^2
             # the root is x_lin + tf (1 - dir(x_lin))/(z2 + c) to O(eps^2 tf/(z2 + c)) (one fixed-point step of the
             # balance; dir = y/|V| = 1 - eps/2 + 3 eps^2/8, and its change over the step is O(eps) of
             # tf/((z2 + c) x_lin) ~ 1e-2 smaller): the expansions leave < 4e-9 of tf, one division
-            return sg * (x_lin + 0.5 * eps * tf * inv), sg * tf * (1.0 - 0.5 * eps)
-        x = x_lin  # Newton from there
+            return sg * x, sg * tf * (1.0 - 0.5 * eps)
+        if not x < a:  # Newton from there (from x_lin if that leaves the bracket)
+            x = x_lin
     else:
         x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
     tol = SOLVE_TOL * (z2 * a + rho_s * tf)
@@ -580,7 +587,7 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, lin
         y = x * rtj
         sp = math.sqrt(y * y + vv)
         if sp == 0.0:  # not turning, not sliding axially: the friction's direction is the load's
-            dirn, cross, sl, dsl = 1.0, 0.0, rho_s, 0.0
+            dirn, cross, sl, dsl, isp = 1.0, 0.0, rho_s, 0.0, 0.0
         else:
             if sp >= gone:
                 e = 0.0
@@ -589,17 +596,25 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, lin
             else:  # from the last iteration's: a series after Newton's first step (friction.exp_step, as node_solve)
                 e = exp_step(e, (sp - sp_e) / vwp)
             sp_e = sp
-            dirn, cross = y / sp, vv / (sp * sp * sp)
+            isp = 1.0 / sp
+            dirn, cross = y * isp, vv * isp * isp * isp
             sl, dsl = 1.0 + (rho_s - 1.0) * e, -(rho_s - 1.0) * e / vwp
         fr = tf * sl * dirn
         fl = c * x if newtonian else abs(element_fluid(x, c, p))
         h = z2 * (a - x) - fl - fr
         if abs(h) <= tol:
             break
-        xn, lo, hi = bracketed_newton(x, h, -z2 - node_fluid_slope(x, fl, c, newtonian, p)
-                                      - tf * rtj * (dsl * dirn * dirn + sl * cross), lo, hi)
+        dh = -z2 - node_fluid_slope(x, fl, c, newtonian, p) - tf * rtj * (dsl * dirn * dirn + sl * cross)
+        xn, lo, hi = bracketed_newton(x, h, dh, lo, hi)
         if xn == x:
             break
+        st = -h / dh
+        # h" = -tf r_tj^2 G"(y), G = sl D: G" = sl" D^3 + 3 sl' D D' + sl D" with D = y/|V|, D' = vv/|V|^3
+        # (cross), D" = -3 D D'/|V|, sl" = -sl'/v_w (friction.newton_accepts)
+        g2 = -dsl / vwp * dirn * dirn * dirn + 3.0 * (dsl - sl * isp) * dirn * cross
+        if newtonian and sp > 0.0 and xn == x + st and newton_accepts(st * rtj, tf * g2, tol, sp):  # (in y = x r_tj:
+            # |h"| st^2 = tf |G"(y)| (st r_tj)^2), the friction that balances there
+            return sg * xn, sg * (z2 * (a - xn) - c * xn)
         x = xn
     return sg * x, sg * fr
 
@@ -622,29 +637,42 @@ AXIAL_SCRATCH = 4
 
 
 @njit
-def axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone):
-    """node_axial_kick's root |v| [m/s] where its closed forms do not reach: Newton's method inside the bracket
-    (0, |q|/ka) on h(v) = |q| - ka v - mu N sl(|V|) v/|V|, |V| = sqrt(y^2 + v^2), with ``aq`` = |q|. Not inlined:
-    the wave step's loop stays small where the closed forms serve (MODEL.md 9.9)."""
+def axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone, v):
+    """node_axial_kick's root |v| [m/s] where its closed forms do not reach: Newton's method from ``v`` inside the
+    bracket (0, |q|/ka) on h(v) = |q| - ka v - mu N sl(|V|) v/|V|, |V| = sqrt(y^2 + v^2), with ``aq`` = |q|, the
+    exponential carried from one iteration to the next (friction.exp_step) and a step taken without a confirming
+    evaluation where friction.newton_accepts. Not inlined: the wave step's loop stays small where the closed forms
+    serve (MODEL.md 9.9)."""
     lo, hi = 0.0, aq / ka
-    v = aq / (ka + cap_f / y) if y > 0.0 else max(0.0, (aq - cap_f) / ka)
     if not (lo < v < hi):
         v = 0.5 * (lo + hi)
     tol = SOLVE_TOL * (aq + rho_s * cap_f)
+    yy = y * y
+    e, sp_e = 0.0, -1.0  # the exponential e^(-sp_e / v_w) of the last iteration (none yet)
     for _ in range(60):
-        sp = math.sqrt(y * y + v * v)
+        sp = math.sqrt(yy + v * v)
         if sp >= gone:
-            sl, dsl = 1.0, 0.0
-        else:
+            e = 0.0
+        elif e == 0.0 or sp_e < 0.0:
             e = math.exp(-sp / vwp)
-            sl, dsl = 1.0 + (rho_s - 1.0) * e, -(rho_s - 1.0) * e / vwp
-        h = aq - ka * v - cap_f * sl * v / sp
+        else:
+            e = exp_step(e, (sp - sp_e) / vwp)
+        sp_e = sp
+        sl, dsl = 1.0 + (rho_s - 1.0) * e, -(rho_s - 1.0) * e / vwp
+        isp = 1.0 / sp
+        dirn, cross = v * isp, yy * isp * isp * isp  # D = v/|V| and D' = y^2/|V|^3
+        h = aq - ka * v - cap_f * sl * dirn
         if abs(h) <= tol:
             break
-        dh = -ka - cap_f * (dsl * v * v / (sp * sp) + sl * y * y / (sp * sp * sp))
+        dh = -ka - cap_f * (dsl * dirn * dirn + sl * cross)
         vn, lo, hi = bracketed_newton(v, h, dh, lo, hi)
         if vn == v:
             break
+        st = -h / dh
+        # h" = -mu N (sl" D^3 + 3 sl' D D' + sl D"), D" = -3 D D'/|V|, sl" = -sl'/v_w (as node_solve_axial's)
+        if vn == v + st and newton_accepts(st, cap_f * (-dsl / vwp * dirn * dirn * dirn
+                                                        + 3.0 * (dsl - sl * isp) * dirn * cross), tol, sp):
+            return vn
         v = vn
     return v
 
@@ -668,11 +696,13 @@ def node_axial_kick(q, mdt, cax, w, cap_f, rtj, rho_s, vwp, gone):
     if y == 0.0 and aq <= rho_s * cap_f:
         return 0.0
     sg = 1.0 if q > 0.0 else -1.0
+    v = max(0.0, (aq - cap_f) / ka)  # (sliding axially alone: the dynamic friction's root)
     if y > 0.0:  # F_a = mu N sl(|V|) v/|V|, viscous-like while |v| << |y|: the root for |v| << |y| is
         # |q| y/(ka y + mu N sl(y)); with eps = v^2/y^2 <= 1e-4 the balance's first-order correction
         # (|V| = y (1 + eps/2): sl(|V|)/|V| = (sl(y) - (sl(y) - y sl'(y)) eps/2)/y) leaves a residual O(eps^2) of the
         # friction (< 4e-9 of it; the second derivative's share is below 1e-2 eps^2), as node_solve_axial's
-        # fixed-point step; one division, and one exponential below the weakening's cut
+        # fixed-point step; one division, and one exponential below the weakening's cut. Up to eps = 1e-2 it is
+        # Newton's start, else the leading term is.
         if y >= gone:
             sl, ysl = 1.0, 1.0
         else:
@@ -683,9 +713,12 @@ def node_axial_kick(q, mdt, cax, w, cap_f, rtj, rho_s, vwp, gone):
         ik = 1.0 / (ka * y + fs)
         eps = aq * ik
         eps *= eps
-        if eps <= 1e-4:
-            return sg * aq * y * ik * (1.0 + 0.5 * cap_f * ysl * eps * ik)
-    return sg * axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone)
+        v = aq * y * ik
+        if eps <= 1e-2:
+            v *= 1.0 + 0.5 * cap_f * ysl * eps * ik
+            if eps <= 1e-4:
+                return sg * v
+    return sg * axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone, v)
 
 
 @kernel

@@ -68,6 +68,22 @@ def exp_step(e, d):
     return e * math.exp(-d)
 
 
+#: The node solves' a-priori acceptance of a Newton step (distributed.node_solve, node_solve_axial,
+#: axial_kick_newton): a step d of at most NEWTON_ACCEPT of the sliding speed whose predicted residual, the Taylor
+#: term |h"| d^2 / 2 of the balance h, is within half the convergence test is taken without evaluating the balance
+#: again (the terms left, h"' d^3 / 6, are smaller by about d / the sliding speed); the friction is then the one
+#: that balances there (MODEL.md 7.7). It saves the confirming evaluation's square root and exponential.
+NEWTON_ACCEPT = 1e-4
+
+
+@njit(inline="always")
+def newton_accepts(step: float, h2: float, tol: float, speed: float) -> bool:
+    """Whether a Newton ``step`` may be taken as the root (NEWTON_ACCEPT): |``h2``| step^2 <= ``tol`` with the
+    balance's second derivative ``h2`` there, and |step| <= NEWTON_ACCEPT ``speed`` (both in the solved variable's
+    unit)."""
+    return abs(step) <= NEWTON_ACCEPT * speed and abs(h2) * step * step <= tol
+
+
 @njit(inline="always")
 def hold(required: float, capacity: float) -> float:
     """The stick band's resisting load: ``required`` (what keeps the body at rest) capped at +/- ``capacity``."""
@@ -78,5 +94,5 @@ def hold(required: float, capacity: float) -> float:
     return required
 
 
-__all__ = ["EXP_STEP_SERIES", "FRICTION_MODELS", "KARNOPP", "REGULARISED", "SOLVE_TOL", "WEAKENING_GONE", "exp_step",
-           "hold", "linear_root_from", "sliding"]
+__all__ = ["EXP_STEP_SERIES", "FRICTION_MODELS", "KARNOPP", "NEWTON_ACCEPT", "REGULARISED", "SOLVE_TOL",
+           "WEAKENING_GONE", "exp_step", "hold", "linear_root_from", "newton_accepts", "sliding"]

@@ -577,7 +577,7 @@ def test_the_axial_kicks_closed_form_solves_its_balance():
         if (v / y) ** 2 <= 1e-4 and friction > 0.0:
             checked += 1
             worst = max(worst, abs(residual) / friction)
-            newton = D.axial_kick_newton(abs(q), mdt + cax, y, cap, rho_s, vwp, gone)
+            newton = D.axial_kick_newton(abs(q), mdt + cax, y, cap, rho_s, vwp, gone, 0.0)
             assert abs(abs(v) - newton) <= 1e-8 * newton
     print(f"{checked} closed-form kicks, worst residual {worst:.2e} of the friction")
     assert checked > 1000 and worst <= 1e-8

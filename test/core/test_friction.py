@@ -334,3 +334,55 @@ def test_the_linear_root_passes_the_solves_own_test():
             else:
                 assert residual > SOLVE_TOL * rho_s * tf
                 assert abs(z2 * (wf - w) - c * w - f) <= tol  # the iterated root
+
+
+def test_the_node_solves_roots_satisfy_their_balances():
+    """The node solves (distributed.node_solve, node_solve_axial and the axial kick's Newton, axial_kick_newton)
+    take a Newton step as the root without a confirming evaluation where friction.newton_accepts: the roots must
+    still satisfy their balances, evaluated here independently with the friction law at the returned speed, to
+    twice the solves' convergence test (SOLVE_TOL of the balance's scale; node_solve_axial's closed form for a slow
+    axial speed to its own 4e-9 of the friction), and the friction returned must be that law's there to the same. Cases from near stick to beyond the weakening, the start near the root (the last step's
+    speed, as in the kernel) and far from it, axial sliding from none to faster than the rotation."""
+    import numpy as np
+
+    from drill_twin.core.distributed import axial_kick_newton, node_solve, node_solve_axial
+    from drill_twin.core.friction import SOLVE_TOL, linear_root_from
+
+    p = np.zeros(64)
+    rng = np.random.default_rng(5)
+    rho_s, vwp, rtj = 7.0 / 6.0, 0.02, 0.08
+    lin = linear_root_from(rho_s)
+    g = rtj / vwp
+
+    def sl(sp):
+        return 1.0 + (rho_s - 1.0) * math.exp(-sp / vwp)
+
+    worst = [0.0, 0.0, 0.0]
+    for _ in range(3000):
+        z2, tf, c = 1020.0, rng.uniform(50.0, 2000.0), rng.uniform(0.0, 20.0)
+        inv = 1.0 / (z2 + c)
+        x_root = rng.uniform(0.01, 1.2) * lin / g  # the sliding speed from near stick to beyond the weakening
+        wf = (x_root * (z2 + c) + tf * sl(x_root * rtj)) / z2
+        w_prev = x_root * (1.0 + rng.choice([1e-4, 1e-3, 1e-2, 0.3]) * rng.uniform(-1.0, 1.0))
+        tol = SOLVE_TOL * (z2 * wf + rho_s * tf)
+        w, f = node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, lin, 0.0, True, p)
+        if z2 * wf > rho_s * tf:  # (else it holds: the static friction takes the load)
+            law = tf * sl(w * rtj)
+            worst[0] = max(worst[0], abs(z2 * (wf - w) - c * w - law) / tol, abs(f - law) / tol)
+        va = x_root * rtj * rng.choice([0.0, 1e-3, 0.03, 0.3, 2.0]) * rng.uniform(-1.0, 1.0)
+        w, f = node_solve_axial(wf, w_prev, tf, -1.0, va, c, z2, inv, rho_s, rtj, vwp, lin, 0.0, True, p)
+        y = w * rtj
+        sp = math.hypot(y, va)
+        law = tf * sl(sp) * y / sp
+        # (with va^2 <= 1e-4 y^2 the solve's closed form, whose expansion leaves < 4e-9 tf: MODEL.md 9.9)
+        bound = tol + (4e-9 * tf if va * va <= 1.01e-4 * y * y else 0.0)
+        worst[1] = max(worst[1], abs(z2 * (wf - w) - c * w - law) / bound, abs(f - law) / bound)
+        cap, ka = tf / rtj, rng.uniform(2e5, 2e6)
+        aq = rng.uniform(1.0, 3.0) * rho_s * cap
+        y = x_root * rtj
+        v = axial_kick_newton(aq, ka, y, cap, rho_s, vwp, lin * vwp, aq / ka * rng.uniform(0.0, 1.0))
+        sp = math.hypot(y, v)
+        tol_k = SOLVE_TOL * (aq + rho_s * cap)
+        worst[2] = max(worst[2], abs(aq - ka * v - cap * sl(sp) * v / sp) / tol_k)
+    print("worst residuals / test: node_solve %.2f, node_solve_axial %.2f, axial kick %.2f" % tuple(worst))
+    assert max(worst) <= 2.0
