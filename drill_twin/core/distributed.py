@@ -470,7 +470,7 @@ def wave_node(wf, w_prev, tf, c, p, z):
     rtj = p[R.P_RTJ]
     newtonian = int(p[R.P_FLUID]) == NEWTONIAN
     edge = abs(element_fluid(p[R.P_DV] / rtj, c, p))
-    return node_solve(wf, w_prev, tf, c, 2.0 * z, 1.0 / (2.0 * z + c), p[R.P_TZR], rtj / p[R.P_VWP],
+    return node_solve(wf, w_prev, 0.0, tf, c, 2.0 * z, 1.0 / (2.0 * z + c), p[R.P_TZR], rtj / p[R.P_VWP],
                       linear_root_from(p[R.P_TZR]), edge, newtonian, p)
 
 
@@ -499,13 +499,15 @@ def bracketed_newton(x, h, dh, lo, hi):
 
 
 @njit(inline="always")
-def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonian, p):
+def node_solve(wf, w_prev, f_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonian, p):
     """:func:`wave_node` with its per-string constants given (wave_step computes them once per step): ``z2`` = 2 Z,
     ``inv`` = 1/(2 Z + c) (pack_waves keeps it per node: the linear root's division, on the path of every solve,
     is a multiplication),
     ``rho_s`` the static/dynamic ratio, ``g`` = r_tj / v_w [s/rad], ``lin`` = friction.linear_root_from(rho_s) (the
     g x from which the linear root passes the convergence test), ``edge`` = |the mud's torque at the stick band's
-    edge| [N m], ``newtonian`` whether the mud is Newtonian (its torque c w)."""
+    edge| [N m], ``newtonian`` whether the mud is Newtonian (its torque c w). ``w_prev`` and ``f_prev`` are the node's
+    speed [rad/s] and friction torque [N m] of the last step (0, 0 for none): Newton's start, moved by the step
+    that the last friction and its slope give (no exponential; MODEL.md 7.7)."""
     load = z2 * wf
     if abs(load) <= rho_s * tf + edge:
         return 0.0, hold(load, rho_s * tf)
@@ -517,6 +519,14 @@ def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonian, p):
         return sg * x_lin, sg * tf
     lo, hi = 0.0, a
     x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
+    if newtonian and x > 0.0 and f_prev * sg > 0.0:  # the last step's root and friction F = tf sl: Newton's step
+        # there on today's balance with that friction and its slope F' = -g (F - tf), which needs no exponential
+        fp = abs(f_prev)
+        d = z2 + c - g * (fp - tf)
+        if d > 0.0:
+            xp = x + (z2 * (a - x) - c * x - fp) / d
+            if 0.0 < xp < a:
+                x = xp
     tol = SOLVE_TOL * (z2 * a + rho_s * tf)  # the balance's residual [N m] taken as converged: 1e-12 of its scale
     xg = x * g
     e = math.exp(-xg) if xg < WEAKENING_GONE else 0.0
@@ -545,15 +555,17 @@ def node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonian, p):
 
 
 @njit(inline="always")
-def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, lin, edge, newtonian, p):
+def node_solve_axial(wf, w_prev, f_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, lin, edge, newtonian, p):
     """:func:`node_solve` for a node of the axial string (MODEL.md 9.9): its friction, of magnitude ``tf`` =
     r_tj mu N [N m] times the sliding law of the resultant sliding speed |(w r_tj, ``va``)| [m/s], acts against
     that velocity, so its torque is tf sl(|V|) (w r_tj)/|V|. The node holds at 0 while 2 Z wf stays within
     ``cap_t`` [N m] (what the axial hold leaves of the static capacity, plus the mud's yield ``edge``; ``cap_t`` < 0:
     the node slides axially and cannot be held); else it turns at the root of the balance
     2 Z (wf - w) = fluid(w) + friction(w), by Newton's method inside the bracket (0, |wf|). ``lin`` =
-    friction.linear_root_from(rho_s), as for node_solve (wave_step computes it once per step).
-    Returns (speed [rad/s], friction torque [N m])."""
+    friction.linear_root_from(rho_s), as for node_solve (wave_step computes it once per step); ``w_prev``,
+    ``f_prev`` the node's speed and friction torque of the last step, Newton's start moved as node_solve's (the
+    axial speed's share of the slope left out: it only places the start). Returns (speed [rad/s], friction torque
+    [N m])."""
     load = z2 * wf
     if cap_t >= 0.0 and abs(load) <= cap_t + edge:
         return 0.0, hold(load, cap_t)
@@ -579,6 +591,13 @@ def node_solve_axial(wf, w_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, vwp, lin
             x = x_lin
     else:
         x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
+        if newtonian and x > 0.0 and f_prev * sg > 0.0:  # (node_solve's start)
+            fp = abs(f_prev)
+            d = z2 + c - rtj / vwp * (fp - tf)
+            if d > 0.0:
+                xp = x + (z2 * (a - x) - c * x - fp) / d
+                if 0.0 < xp < a:
+                    x = xp
     tol = SOLVE_TOL * (z2 * a + rho_s * tf)
     fr = 0.0
     e, sp_e = 0.0, -1.0  # the exponential e^(-sp_e / v_w) of the last iteration (none yet)
@@ -885,10 +904,11 @@ def wave_step(s, p, dt, ad, au, slot, cap):
             va = 0.0 if cap_t >= 0.0 else node_axial_kick(q, mdt, p[ac + i], w_old, cap_f, rtj, rho_s, vwp, gone)
             s[sa + n + i] = va
             s[sa + i] += dt * va  # (symplectic Euler: the position with the new speed)
-            w, f = node_solve_axial(wf, w_old, rtj * cap_f, cap_t, va, c, z2, p[pi + i], rho_s, rtj, vwp, lin,
-                                    edge, newtonian, p)
+            w, f = node_solve_axial(wf, w_old, s[sw + WS_FR + i], rtj * cap_f, cap_t, va, c, z2, p[pi + i], rho_s,
+                                    rtj, vwp, lin, edge, newtonian, p)
         else:
-            w, f = node_solve(ad[i] + au[i + 1], w_old, p[ot + i], c, z2, p[pi + i], rho_s, g, lin, edge, newtonian,
+            w, f = node_solve(ad[i] + au[i + 1], w_old, s[sw + WS_FR + i], p[ot + i], c, z2, p[pi + i], rho_s, g, lin,
+                              edge, newtonian,
                               p)
         s[u0 + slot[i]] = w - ad[i]  # up into the segment above
         s[d0 + slot[i + 1]] = w - au[i + 1]  # down into the one below

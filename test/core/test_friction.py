@@ -323,10 +323,10 @@ def test_the_linear_root_passes_the_solves_own_test():
             wf = (x_target * (z2 + c) + tf) / z2
             inv = 1.0 / (z2 + c)
             x_lin = (z2 * wf - tf) * inv  # as node_solve forms it
-            w, f = node_solve(wf, x_lin, tf, c, z2, inv, rho_s, g, lin, 0.0, True, p)
+            w, f = node_solve(wf, x_lin, 0.0, tf, c, z2, inv, rho_s, g, lin, 0.0, True, p)
             tol = SOLVE_TOL * (z2 * wf + rho_s * tf)
             residual = tf * (rho_s - 1.0) * math.exp(-g * x_lin)
-            w_iter, _ = node_solve(wf, x_lin, tf, c, z2, inv, rho_s, g, WEAKENING_GONE, 0.0, True, p)
+            w_iter, _ = node_solve(wf, x_lin, 0.0, tf, c, z2, inv, rho_s, g, WEAKENING_GONE, 0.0, True, p)
             if g * x_lin >= lin:
                 assert w == x_lin and f == tf
                 assert residual <= tol
@@ -342,7 +342,7 @@ def test_the_node_solves_roots_satisfy_their_balances():
     still satisfy their balances, evaluated here independently with the friction law at the returned speed, to
     twice the solves' convergence test (SOLVE_TOL of the balance's scale; node_solve_axial's closed form for a slow
     axial speed to its own 4e-9 of the friction), and the friction returned must be that law's there to the same. Cases from near stick to beyond the weakening, the start near the root (the last step's
-    speed, as in the kernel) and far from it, axial sliding from none to faster than the rotation."""
+    speed and its friction, as in the kernel) and far from it, axial sliding from none to faster than the rotation."""
     import numpy as np
 
     from drill_twin.core.distributed import axial_kick_newton, node_solve, node_solve_axial
@@ -365,12 +365,14 @@ def test_the_node_solves_roots_satisfy_their_balances():
         wf = (x_root * (z2 + c) + tf * sl(x_root * rtj)) / z2
         w_prev = x_root * (1.0 + rng.choice([1e-4, 1e-3, 1e-2, 0.3]) * rng.uniform(-1.0, 1.0))
         tol = SOLVE_TOL * (z2 * wf + rho_s * tf)
-        w, f = node_solve(wf, w_prev, tf, c, z2, inv, rho_s, g, lin, 0.0, True, p)
+        w, f = node_solve(wf, w_prev, tf * sl(w_prev * rtj), tf, c, z2, inv, rho_s, g, lin, 0.0, True, p)
         if z2 * wf > rho_s * tf:  # (else it holds: the static friction takes the load)
             law = tf * sl(w * rtj)
             worst[0] = max(worst[0], abs(z2 * (wf - w) - c * w - law) / tol, abs(f - law) / tol)
         va = x_root * rtj * rng.choice([0.0, 1e-3, 0.03, 0.3, 2.0]) * rng.uniform(-1.0, 1.0)
-        w, f = node_solve_axial(wf, w_prev, tf, -1.0, va, c, z2, inv, rho_s, rtj, vwp, lin, 0.0, True, p)
+        sp = math.hypot(w_prev * rtj, va)
+        w, f = node_solve_axial(wf, w_prev, tf * sl(sp) * w_prev * rtj / sp, tf, -1.0, va, c, z2, inv, rho_s, rtj, vwp,
+                                lin, 0.0, True, p)
         y = w * rtj
         sp = math.hypot(y, va)
         law = tf * sl(sp) * y / sp
