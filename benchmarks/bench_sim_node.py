@@ -3,8 +3,9 @@
 Phase 0: the same tick paced by rclpy's create_timer and by the deadline thread (no subscriber, 20 s each).
 Phase 1, real time (100 Hz publishing, 1 kHz physics, every topic) for --duration s: overruns, skipped slots,
 p99 |period - nominal| of the loop, setpoint-to-first-affected-state latency (cmd/rotary_speed toggled every
-0.5 s, the latency is until the first drive/joint_states whose top-drive velocity equals the new setpoint), CPU of
-the twin's process and of the listener.
+0.5 s, the latency is until the first drive/setpoints sample whose target rotary speed has moved: the command
+taken in by the physics; the top drive's speed equals a setpoint only under the ideal speed drive, not the rig's
+PI drive of the default, so it is not the test), CPU of the twin's process and of the listener.
 Phase 2: real_time_factor raised step by step; at each step the twin must keep the factor (achieved >= 98 %),
 skip no more than 0.5 % of publish slots, and an external listener process must receive >= 98 % of every state
 topic's messages, in one of three 3-s probes (a host stall spoils one probe, a capacity limit all three). The
@@ -161,18 +162,24 @@ def phase_pacing(ctx, ex, cfg, seconds: float, kind: str) -> dict:
 
 def phase_real_time(twin, probe, duration: float, child: Child) -> dict:
     import numpy as np
-    from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
+
+    from drill_twin.ros.conversions import SETPOINTS_TOPIC
 
     pending: dict = {}
     latencies: list[float] = []
+    target = [float("nan")]
 
-    def on_js(msg):
-        if pending and abs(msg.velocity[0] - pending["value"]) < 1e-9:
+    def on_setpoints(msg):  # the setpoint the physics follows, published with every state sample (docs/ROS.md)
+        kv = {v.key: v.value for v in msg.status[0].values}
+        tgt = float(kv["target_rotary_speed_rad_s"])
+        if pending and tgt != pending["before"]:  # the first sample the new command has moved (the slew limit
+            # may ramp it there: the latency is the transport and the loop's, not the ramp's)
             latencies.append(time.monotonic() - pending.pop("t"))
             pending.clear()
+        target[0] = tgt
 
-    sub = probe.create_subscription(JointState, "drive/joint_states", on_js, 100)
+    sub = probe.create_subscription(SETPOINTS_TOPIC[1], SETPOINTS_TOPIC[0], on_setpoints, 100)
     pub = probe.create_publisher(Float64, "cmd/rotary_speed", 10)
     while pub.get_subscription_count() == 0:
         time.sleep(0.05)
@@ -186,7 +193,7 @@ def phase_real_time(twin, probe, duration: float, child: Child) -> dict:
     while time.monotonic() - w0 < duration:
         value = (140.0 if k % 2 else 160.0) * 3.141592653589793 / 30.0
         pending.clear()
-        pending.update(value=value, t=time.monotonic())
+        pending.update(before=target[0], t=time.monotonic())
         pub.publish(Float64(data=value))
         k += 1
         time.sleep(0.5)
