@@ -218,7 +218,10 @@ def rhs(s, u, p, ds, o):
         return
     if p[R.P_WAVE] != 0.0:
         if p[R.P_AX] != 0.0:  # (the elements' axial rows are the wave step's: their rates are not set here)
-            cap = np.empty(AXIAL_SCRATCH)
+            cap = ds[ds.shape[0] - AXIAL_SCRATCH:]  # the step scratch in the tail of ds, whose rates (the axial
+            # scalars') this branch does not set: no allocation, so rhs also compiles inside a kernel
+            # (integrate.rk4_step calls it through _rhs; numba types a callee with the caller's _nrt=False when
+            # the callee has not been compiled before in the process, and then refused np.empty)
             wave_axial_scratch(s, p, cap)
             rhs_wave_axial(s, u, p, ds, o, s, cap)
         else:
