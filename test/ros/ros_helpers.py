@@ -51,6 +51,18 @@ def wait_until(pred: Callable[[], Any], timeout: float, interval: float = 0.01) 
         time.sleep(interval)
 
 
+def wait_for_log(capfd: Any, text: str, timeout: float) -> str:
+    """The stderr captured by ``capfd`` until it holds ``text`` or ``timeout`` (wait_until) has passed: a node's
+    counter or state can change before its executor thread has written the log line that goes with it."""
+    seen: list[str] = []
+
+    def logged() -> bool:
+        seen.append(capfd.readouterr().err)
+        return text in "".join(seen)
+    wait_until(logged, timeout)
+    return "".join(seen)
+
+
 def tap_publisher(node: Node, topic: str, convert: Callable[[Any], Any]) -> list:
     """Every message that ``node`` (a twin in this process) publishes on ``topic``, converted by ``convert`` at
     publish time (the twin reuses its message objects). The ground truth of what was sent: a probe subscription

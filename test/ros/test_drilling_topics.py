@@ -15,7 +15,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from drill_twin.ros import conversions as C  # noqa: E402
 from drill_twin.ros.sim_node import SimNode  # noqa: E402
 
-from ros_helpers import Collector, RosHarness, tap_publisher, twin_config, wait_until  # noqa: E402
+from ros_helpers import Collector, RosHarness, tap_publisher, twin_config, wait_for_log, wait_until  # noqa: E402
 
 AXIAL = {"hoist.mode": "block_velocity", "bit.model": "rgd", "bit.wob_n": 0.0, "string.elements": 40,
          "string.scheme": "chain",
@@ -59,7 +59,7 @@ def test_block_velocity_command_moves_the_block_and_the_timeout_stops_it(ros, ca
         # no setpoint for 3 s (wall): the twin stops the block (a lost link must not leave the drawworks running)
         assert wait_until(lambda: sent[-1][1] == 0.0, 10.0 + 3.0), sent[-1]
         assert wait_until(lambda: received.msgs(), 5.0), "drilling/state not received over DDS"
-        assert "and stopping the block" in capfd.readouterr().err
+        assert "and stopping the block" in wait_for_log(capfd, "and stopping the block", 5.0)
     finally:
         ros.remove(twin)
 
@@ -72,7 +72,7 @@ def test_a_twin_without_the_axial_string_refuses_a_block_velocity(ros, capfd):
         assert wait_until(lambda: pub.get_subscription_count() > 0, 10.0)
         pub.publish(Float64(data=0.1))
         assert wait_until(lambda: twin._rejected_by_topic["cmd/block_velocity"] == 1, 5.0)
-        err = capfd.readouterr().err
+        err = wait_for_log(capfd, "cmd/block_velocity rejected", 5.0)  # (the count comes before the WARN line)
         assert "cmd/block_velocity rejected" in err and "0 unless hoist.mode = block_velocity (it is wob)" in err
         assert twin.engine.targets[3] == 0.0
     finally:
