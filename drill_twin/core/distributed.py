@@ -502,6 +502,32 @@ def bracketed_newton(x, h, dh, lo, hi):
 
 
 @njit(inline="always")
+def start_from_last_friction(x, a, sg, f_prev, tf, c, z2, g):
+    """Newton's start for a node solve (Newtonian mud), from the last step's speed ``x`` = |w_prev| [rad/s] and
+    friction torque ``f_prev`` [N m]: one Newton step of today's balance 2 Z (|wf| - x) - c x - F with that friction
+    F and its slope F' = -g (F - tf) (from F = tf (1 + (rho_s - 1) e^(-g x)): no exponential; MODEL.md 7.7), kept
+    if it lies in the bracket (0, ``a`` = |wf|), else ``x``. Not moved when the node held or turned the other way
+    last step (``x`` = 0 or ``f_prev`` of the other sign)."""
+    if x > 0.0 and f_prev * sg > 0.0:
+        fp = abs(f_prev)
+        d = z2 + c - g * (fp - tf)
+        if d > 0.0:
+            xp = x + (z2 * (a - x) - c * x - fp) / d
+            if 0.0 < xp < a:
+                return xp
+    return x
+
+
+@njit(inline="always")
+def resultant_curvature(sl, dsl, vwp, dirn, cross, isp):
+    """G" for G = sl(|V|) D, the friction's share along one component u of the resultant sliding velocity
+    (D = u/|V|, D' = dD/du = ``cross``, ``isp`` = 1/|V|): sl" D^3 + 3 sl' D D' + sl D" with D" = -3 D D'/|V| and
+    sl" = -sl'/v_w (``dsl`` = sl'). The second derivative of a node's or a kick's balance for
+    friction.newton_accepts (node_solve_axial, axial_kick_newton)."""
+    return -dsl / vwp * dirn * dirn * dirn + 3.0 * (dsl - sl * isp) * dirn * cross
+
+
+@njit(inline="always")
 def node_solve(wf, w_prev, f_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonian, p):
     """:func:`wave_node` with its per-string constants given (wave_step computes them once per step): ``z2`` = 2 Z,
     ``inv`` = 1/(2 Z + c) (pack_waves keeps it per node: the linear root's division, on the path of every solve,
@@ -522,14 +548,8 @@ def node_solve(wf, w_prev, f_prev, tf, c, z2, inv, rho_s, g, lin, edge, newtonia
         return sg * x_lin, sg * tf
     lo, hi = 0.0, a
     x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
-    if newtonian and x > 0.0 and f_prev * sg > 0.0:  # the last step's root and friction F = tf sl: Newton's step
-        # there on today's balance with that friction and its slope F' = -g (F - tf), which needs no exponential
-        fp = abs(f_prev)
-        d = z2 + c - g * (fp - tf)
-        if d > 0.0:
-            xp = x + (z2 * (a - x) - c * x - fp) / d
-            if 0.0 < xp < a:
-                x = xp
+    if newtonian:
+        x = start_from_last_friction(x, a, sg, f_prev, tf, c, z2, g)
     tol = SOLVE_TOL * (z2 * a + rho_s * tf)  # the balance's residual [N m] taken as converged: 1e-12 of its scale
     xg = x * g
     e = math.exp(-xg) if xg < WEAKENING_GONE else 0.0
@@ -594,13 +614,8 @@ def node_solve_axial(wf, w_prev, f_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, 
             x = x_lin
     else:
         x = abs(w_prev) if (w_prev * sg > 0.0 and abs(w_prev) < a) else max(0.0, x_lin)
-        if newtonian and x > 0.0 and f_prev * sg > 0.0:  # (node_solve's start)
-            fp = abs(f_prev)
-            d = z2 + c - rtj / vwp * (fp - tf)
-            if d > 0.0:
-                xp = x + (z2 * (a - x) - c * x - fp) / d
-                if 0.0 < xp < a:
-                    x = xp
+        if newtonian:
+            x = start_from_last_friction(x, a, sg, f_prev, tf, c, z2, rtj / vwp)
     tol = SOLVE_TOL * (z2 * a + rho_s * tf)
     fr = 0.0
     e, sp_e = 0.0, -1.0  # the exponential e^(-sp_e / v_w) of the last iteration (none yet)
@@ -631,11 +646,10 @@ def node_solve_axial(wf, w_prev, f_prev, tf, cap_t, va, c, z2, inv, rho_s, rtj, 
         if xn == x:
             break
         st = -h / dh
-        # h" = -tf r_tj^2 G"(y), G = sl D: G" = sl" D^3 + 3 sl' D D' + sl D" with D = y/|V|, D' = vv/|V|^3
-        # (cross), D" = -3 D D'/|V|, sl" = -sl'/v_w (friction.newton_accepts)
-        g2 = -dsl / vwp * dirn * dirn * dirn + 3.0 * (dsl - sl * isp) * dirn * cross
-        if newtonian and sp > 0.0 and xn == x + st and newton_accepts(st * rtj, tf * g2, tol, sp):  # (in y = x r_tj:
-            # |h"| st^2 = tf |G"(y)| (st r_tj)^2), the friction that balances there
+        # h" = -tf r_tj^2 G"(y) (resultant_curvature, D = y/|V|); in y = x r_tj: |h"| st^2 = tf |G"| (st r_tj)^2
+        if newtonian and sp > 0.0 and xn == x + st and newton_accepts(
+                st * rtj, tf * resultant_curvature(sl, dsl, vwp, dirn, cross, isp), tol, sp):
+            # the friction that balances there
             return sg * xn, sg * (z2 * (a - xn) - c * xn)
         x = xn
     return sg * x, sg * fr
@@ -691,9 +705,8 @@ def axial_kick_newton(aq, ka, y, cap_f, rho_s, vwp, gone, v):
         if vn == v:
             break
         st = -h / dh
-        # h" = -mu N (sl" D^3 + 3 sl' D D' + sl D"), D" = -3 D D'/|V|, sl" = -sl'/v_w (as node_solve_axial's)
-        if vn == v + st and newton_accepts(st, cap_f * (-dsl / vwp * dirn * dirn * dirn
-                                                        + 3.0 * (dsl - sl * isp) * dirn * cross), tol, sp):
+        # h" = -mu N G"(v) (resultant_curvature, D = v/|V|)
+        if vn == v + st and newton_accepts(st, cap_f * resultant_curvature(sl, dsl, vwp, dirn, cross, isp), tol, sp):
             return vn
         v = vn
     return v
@@ -747,9 +760,9 @@ def node_axial_kick(q, mdt, cax, w, cap_f, rtj, rho_s, vwp, gone):
 def wave_axial_scratch(s, p, cap):
     """The axial string's step scratch at state ``s`` into ``cap`` (AXIAL_SCRATCH): the bit's cutting force W_c
     [N], whether it is on bottom, the WOB [N] and the depth of cut per revolution [m] (axial.bit_axial, with the
-    spring above the BHA there and the wear flats of the BHA's last kick), at the step's start (integrate.advance calls it before the RK4 step, which moves
-    the bit's angle). The step holds them (MODEL.md 9.9): the RK4 stages' torque on bit and the BHA's axial kick of
-    the wave step take the same bit force."""
+    spring above the BHA there and the wear flats of the BHA's last kick), at the step's start (integrate.advance
+    calls it before the RK4 step, which moves the bit's angle). The step holds them (MODEL.md 9.9): the RK4 stages'
+    torque on bit and the BHA's axial kick of the wave step take the same bit force."""
     n = int(p[R.P_NEL])
     pa = int(p[R.P_AX])
     sa = axial_start(p)
@@ -911,8 +924,7 @@ def wave_step(s, p, dt, ad, au, slot, cap):
                                     rtj, vwp, lin, edge, newtonian, p)
         else:
             w, f = node_solve(ad[i] + au[i + 1], w_old, s[sw + WS_FR + i], p[ot + i], c, z2, p[pi + i], rho_s, g, lin,
-                              edge, newtonian,
-                              p)
+                              edge, newtonian, p)
         s[u0 + slot[i]] = w - ad[i]  # up into the segment above
         s[d0 + slot[i + 1]] = w - au[i + 1]  # down into the one below
         s[th0 + i] += 0.5 * dt * (w_old + w)
