@@ -341,8 +341,9 @@ def test_the_node_solves_roots_satisfy_their_balances():
     take a Newton step as the root without a confirming evaluation where friction.newton_accepts: the roots must
     still satisfy their balances, evaluated here independently with the friction law at the returned speed, to
     twice the solves' convergence test (SOLVE_TOL of the balance's scale; node_solve_axial's closed form for a slow
-    axial speed to its own 4e-9 of the friction), and the friction returned must be that law's there to the same. Cases from near stick to beyond the weakening, the start near the root (the last step's
-    speed and its friction, as in the kernel) and far from it, axial sliding from none to faster than the rotation."""
+    axial speed to its own 4e-9 of the friction), and the friction returned must be that law's there to the same.
+    Cases from near stick to beyond the weakening, the start near the root (the last step's speed and its friction,
+    as in the kernel) and far from it, axial sliding from none to faster than the rotation."""
     import numpy as np
 
     from drill_twin.core.distributed import axial_kick_newton, node_solve, node_solve_axial

@@ -35,7 +35,7 @@ from drill_twin.ros.rt_loop import LoopStats, TwinEngine, loop_health  # noqa: E
 from drill_twin.ros.sim_node import SimNode, main  # noqa: E402
 from drill_twin.ros.sim_support import Throttle  # noqa: E402
 
-from ros_helpers import Collector, RosHarness, twin_config, wait_until  # noqa: E402
+from ros_helpers import Collector, RosHarness, twin_config, wait_for_log, wait_until  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -210,15 +210,11 @@ def test_a_best_effort_setpoint_publisher_gets_a_warn_naming_the_topic_and_the_f
     pub = ros.probe.create_publisher(Float64, "cmd/rotary_speed",
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
     try:
-        def warned():
-            text = capfd.readouterr().err
-            warned.err += text
-            return "cmd/rotary_speed: a publisher offers incompatible QoS (RELIABILITY)" in warned.err
-        warned.err = ""
-        assert wait_until(warned, 5.0), warned.err
+        warning = "cmd/rotary_speed: a publisher offers incompatible QoS (RELIABILITY)"
+        err = wait_for_log(capfd, warning, 5.0)
+        assert warning in err, err
         # the twin's line (the probe's own publisher logs "requesting incompatible QoS" too, in either order)
-        line = next(ln for ln in warned.err.splitlines()
-                    if "cmd/rotary_speed: a publisher offers incompatible QoS (RELIABILITY)" in ln)
+        line = next(ln for ln in err.splitlines() if warning in ln)
         assert "[WARN]" in line and "[drill_twin]" in line
         assert "ros2 topic pub --qos-reliability reliable cmd/rotary_speed std_msgs/msg/Float64" in line
         assert twin.context.ok() and twin.loop.running  # the twin keeps running
